@@ -1,0 +1,8 @@
+# Every bench/bench_<name>.cpp is a Google Benchmark program.
+find_package(benchmark REQUIRED)
+file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(src ${bench_srcs})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE mondi_train benchmark::benchmark)
+endforeach()
