@@ -1,0 +1,182 @@
+#include "tools/flags.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <stdexcept>
+
+namespace mondi::cli {
+namespace {
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (auto& x : v) s += (s.empty() ? "" : " ") + x;
+  return s;
+}
+template <class T> std::string join_num(const std::vector<T>& v) {
+  std::ostringstream os;
+  for (size_t i = 0; i < v.size(); ++i) os << (i ? " " : "") << v[i];
+  return os.str();
+}
+int parse_int(const std::string& flag, const std::string& s) {
+  char* end = nullptr;
+  long v = std::strtol(s.c_str(), &end, 10);
+  if (s.empty() || *end) throw std::invalid_argument(flag + ": expected an integer, got '" + s + "'");
+  return int(v);
+}
+double parse_double(const std::string& flag, const std::string& s) {
+  char* end = nullptr;
+  double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end) throw std::invalid_argument(flag + ": expected a number, got '" + s + "'");
+  return v;
+}
+bool parse_bool(const std::string& flag, const std::string& s) {
+  if (s == "1" || s == "true" || s == "yes" || s == "on") return true;
+  if (s == "0" || s == "false" || s == "no" || s == "off") return false;
+  throw std::invalid_argument(flag + ": expected true/false, got '" + s + "'");
+}
+
+}  // namespace
+
+Flags::Flags(std::string program, std::string description)
+    : program_(std::move(program)), description_(std::move(description)) {}
+
+void Flags::add_string(const std::string& n, const std::string& h, std::string* d, std::string def, bool req) {
+  *d = def;
+  flags_.push_back({n, h, def, Kind::String, d, req});
+}
+void Flags::add_int(const std::string& n, const std::string& h, int* d, int def) {
+  *d = def;
+  flags_.push_back({n, h, std::to_string(def), Kind::Int, d});
+}
+void Flags::add_double(const std::string& n, const std::string& h, double* d, double def) {
+  *d = def;
+  std::ostringstream os;
+  os << def;
+  flags_.push_back({n, h, os.str(), Kind::Double, d});
+}
+void Flags::add_bool(const std::string& n, const std::string& h, bool* d, bool def) {
+  *d = def;
+  flags_.push_back({n, h, def ? "true" : "false", Kind::Bool, d});
+}
+void Flags::add_strings(const std::string& n, const std::string& h, std::vector<std::string>* d,
+                        std::vector<std::string> def, bool req) {
+  *d = def;
+  flags_.push_back({n, h, join(def), Kind::Strings, d, req});
+}
+void Flags::add_doubles(const std::string& n, const std::string& h, std::vector<double>* d, std::vector<double> def) {
+  *d = def;
+  flags_.push_back({n, h, join_num(def), Kind::Doubles, d});
+}
+void Flags::add_ints(const std::string& n, const std::string& h, std::vector<int>* d, std::vector<int> def) {
+  *d = def;
+  flags_.push_back({n, h, join_num(def), Kind::Ints, d});
+}
+
+Flags::Flag* Flags::find(const std::string& name) {
+  for (auto& f : flags_)
+    if (f.name == name) return &f;
+  return nullptr;
+}
+
+bool Flags::was_set(const std::string& name) const {
+  for (auto& f : flags_)
+    if (f.name == name) return f.set;
+  return false;
+}
+
+std::string Flags::help() const {
+  std::ostringstream os;
+  os << "usage: " << program_ << " [flags]\n\n" << description_ << "\n\nflags:\n";
+  for (auto& f : flags_) {
+    os << "  " << f.name;
+    switch (f.kind) {
+      case Kind::Int: os << " INT"; break;
+      case Kind::Double: os << " NUM"; break;
+      case Kind::String: os << " STR"; break;
+      case Kind::Strings: os << " STR..."; break;
+      case Kind::Doubles: os << " NUM..."; break;
+      case Kind::Ints: os << " INT..."; break;
+      case Kind::Bool: break;
+    }
+    os << "\n      " << f.help;
+    if (f.required) os << " (required)";
+    else if (!f.def.empty()) os << " (default: " << f.def << ")";
+    os << "\n";
+  }
+  os << "  --help\n      show this message\n";
+  return os.str();
+}
+
+bool Flags::parse(const std::vector<std::string>& args) {
+  try {
+    for (size_t i = 0; i < args.size(); ++i) {
+      std::string a = args[i];
+      if (a == "--help" || a == "-h") {
+        std::fputs(help().c_str(), stdout);
+        exit_code_ = 0;
+        return false;
+      }
+      if (a.rfind("--", 0) != 0) throw std::invalid_argument("unexpected argument '" + a + "'");
+      std::string value;
+      bool has_value = false;
+      if (auto eq = a.find('='); eq != std::string::npos) {
+        value = a.substr(eq + 1);
+        a = a.substr(0, eq);
+        has_value = true;
+      }
+      Flag* f = find(a);
+      bool negated = false;
+      if (!f && a.rfind("--no_", 0) == 0) {
+        f = find("--" + a.substr(5));
+        negated = f && f->kind == Kind::Bool;
+        if (!negated) f = nullptr;
+      }
+      if (!f) throw std::invalid_argument("unknown flag '" + a + "' (see --help)");
+      f->set = true;
+      auto next_value = [&]() -> std::string {
+        if (has_value) return value;
+        if (i + 1 >= args.size() || args[i + 1].rfind("--", 0) == 0)
+          throw std::invalid_argument(f->name + ": missing value");
+        return args[++i];
+      };
+      auto list_values = [&]() {
+        std::vector<std::string> v;
+        if (has_value) v.push_back(value);
+        while (i + 1 < args.size() && args[i + 1].rfind("--", 0) != 0) v.push_back(args[++i]);
+        if (v.empty()) throw std::invalid_argument(f->name + ": missing value");
+        return v;
+      };
+      switch (f->kind) {
+        case Kind::String: *static_cast<std::string*>(f->dst) = next_value(); break;
+        case Kind::Int: *static_cast<int*>(f->dst) = parse_int(f->name, next_value()); break;
+        case Kind::Double: *static_cast<double*>(f->dst) = parse_double(f->name, next_value()); break;
+        case Kind::Bool:
+          *static_cast<bool*>(f->dst) = negated ? false : has_value ? parse_bool(f->name, value) : true;
+          break;
+        case Kind::Strings: *static_cast<std::vector<std::string>*>(f->dst) = list_values(); break;
+        case Kind::Doubles: {
+          std::vector<double> v;
+          for (auto& s : list_values()) v.push_back(parse_double(f->name, s));
+          *static_cast<std::vector<double>*>(f->dst) = v;
+          break;
+        }
+        case Kind::Ints: {
+          std::vector<int> v;
+          for (auto& s : list_values()) v.push_back(parse_int(f->name, s));
+          *static_cast<std::vector<int>*>(f->dst) = v;
+          break;
+        }
+      }
+    }
+    for (auto& f : flags_)
+      if (f.required && !f.set) throw std::invalid_argument(f.name + " is required (see --help)");
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "%s: %s\n", program_.c_str(), e.what());
+    exit_code_ = 2;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace mondi::cli

@@ -1,0 +1,48 @@
+#pragma once
+// A small command-line flag parser shared by the sub-commands.
+//   Flags f("mondi synth", "Generates a synthetic VOID-style dataset.");
+//   auto& out = f.add("--output_path", "folder to write", "");        // string
+//   int n = 0;  f.add_int("--n_train", "training triplets", &n, 100);
+//   if (!f.parse(args)) return f.exit_code();   // prints --help or the error
+// Accepts "--name value" and "--name=value"; list flags take every value up to the next "--flag".
+// Unknown flags, missing values and malformed numbers are errors that name the flag.
+#include <string>
+#include <vector>
+
+namespace mondi::cli {
+
+class Flags {
+ public:
+  Flags(std::string program, std::string description);
+  void add_string(const std::string& name, const std::string& help, std::string* dst, std::string def,
+                  bool required = false);
+  void add_int(const std::string& name, const std::string& help, int* dst, int def);
+  void add_double(const std::string& name, const std::string& help, double* dst, double def);
+  void add_bool(const std::string& name, const std::string& help, bool* dst, bool def);  // --x / --no_x / --x=0
+  void add_strings(const std::string& name, const std::string& help, std::vector<std::string>* dst,
+                   std::vector<std::string> def, bool required = false);
+  void add_doubles(const std::string& name, const std::string& help, std::vector<double>* dst,
+                   std::vector<double> def);
+  void add_ints(const std::string& name, const std::string& help, std::vector<int>* dst, std::vector<int> def);
+
+  // false when the caller should return exit_code(): 0 after --help, 2 after an error.
+  bool parse(const std::vector<std::string>& args);
+  int exit_code() const { return exit_code_; }
+  std::string help() const;
+  bool was_set(const std::string& name) const;
+
+ private:
+  enum class Kind { String, Int, Double, Bool, Strings, Doubles, Ints };
+  struct Flag {
+    std::string name, help, def;
+    Kind kind;
+    void* dst;
+    bool required = false, set = false;
+  };
+  Flag* find(const std::string& name);
+  std::string program_, description_;
+  std::vector<Flag> flags_;
+  int exit_code_ = 0;
+};
+
+}  // namespace mondi::cli
