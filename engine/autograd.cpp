@@ -1,0 +1,86 @@
+#include "engine/autograd.h"
+
+#include <stdexcept>
+
+namespace mondi {
+namespace {
+
+struct Record {
+  const char* op;
+  std::shared_ptr<VarImpl> out;
+  BackwardFn backward;
+};
+
+thread_local std::vector<Record> g_tape;
+thread_local bool g_grad_enabled = true;
+
+Var record_impl(const char* op, Tensor value, const Var* inputs, std::size_t n, BackwardFn bw) {
+  bool needs = false;
+  if (g_grad_enabled)
+    for (std::size_t i = 0; i < n; ++i) needs = needs || inputs[i].requires_grad();
+  Var out(std::move(value), needs);
+  if (needs) g_tape.push_back({op, out.shared(), std::move(bw)});
+  return out;
+}
+
+}  // namespace
+
+Var::Var(Tensor value, bool requires_grad, std::string name)
+    : impl_(std::make_shared<VarImpl>(VarImpl{std::move(value), Tensor(), requires_grad, std::move(name)})) {}
+
+Tensor& Var::grad() const {
+  if (!impl_->grad.defined()) impl_->grad = Tensor::zeros(impl_->value.shape(), impl_->value.dtype());
+  return impl_->grad;
+}
+
+void Var::zero_grad() const {
+  if (impl_->grad.defined()) impl_->grad.zero();
+}
+
+bool grad_enabled() { return g_grad_enabled; }
+NoGrad::NoGrad() : prev_(g_grad_enabled) { g_grad_enabled = false; }
+NoGrad::~NoGrad() { g_grad_enabled = prev_; }
+
+Var record_op(const char* op, Tensor value, std::initializer_list<Var> inputs, BackwardFn bw) {
+  return record_impl(op, std::move(value), inputs.begin(), inputs.size(), std::move(bw));
+}
+Var record_op(const char* op, Tensor value, const std::vector<Var>& inputs, BackwardFn bw) {
+  return record_impl(op, std::move(value), inputs.data(), inputs.size(), std::move(bw));
+}
+
+void backward(const Var& output, const Tensor& seed) {
+  if (!output.defined()) throw std::invalid_argument("backward: undefined Var");
+  check_same_shape(output.value(), seed, "backward seed");
+  if (!output.requires_grad()) {
+    clear_tape();
+    throw std::invalid_argument("backward: the output does not depend on anything that requires a gradient");
+  }
+  Tensor s = seed.to(output.dtype());
+  output.grad().add_(s);
+  for (auto it = g_tape.rbegin(); it != g_tape.rend(); ++it) {
+    // A record whose output never received a gradient contributes nothing.
+    if (!it->out->grad.defined()) continue;
+    it->backward(it->out->grad);
+    // An intermediate's gradient is complete once its producer has consumed it; dropping it here
+    // bounds memory to the live part of the reverse pass.
+    it->out->grad = Tensor();
+  }
+  clear_tape();
+}
+
+void backward(const Var& loss) {
+  if (!loss.defined() || loss.numel() != 1)
+    throw std::invalid_argument("backward: loss must be a scalar, got shape " +
+                                (loss.defined() ? shape_str(loss.shape()) : std::string("(undefined)")));
+  backward(loss, Tensor::full(loss.shape(), 1.0, loss.dtype()));
+}
+
+std::size_t tape_size() { return g_tape.size(); }
+void clear_tape() { g_tape.clear(); }
+std::vector<std::string> tape_op_names() {
+  std::vector<std::string> v;
+  for (auto& r : g_tape) v.push_back(r.op);
+  return v;
+}
+
+}  // namespace mondi

@@ -1,0 +1,12 @@
+#pragma once
+#include "engine/autograd.h"
+
+namespace mondi {
+
+// Batch normalisation in training mode over N,H,W of an NHWC tensor (PyTorch BatchNorm2d semantics):
+//   y = γ (x − μ_B) / sqrt(σ²_B + eps) + β, σ²_B biased; running_mean/var (non-trainable buffers,
+//   [C]) are updated in place with `momentum` using the unbiased variance. Gradients to x, γ, β.
+Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor running_mean,
+                     Tensor running_var, double momentum = 0.1, double eps = 1e-5);
+
+}  // namespace mondi
