@@ -1,0 +1,163 @@
+#pragma once
+// Register-tiled micro-kernels shared by gemm.cpp and the implicit-GEMM convolutions.
+//
+// One call computes a tile of MR rows by NR = NV·L columns (L = SIMD width) held in MR·NV vector
+// registers:   C[m][n] (+)= Σ_k A[m][k] · B[k][n],   k summed in ascending order with one FMA per term.
+// B is always a packed panel [K][NR] (zero padded past the matrix edge). A is read either
+//   - through row pointers, per segment s of k: A[m][k0_s + j] = a[s][m][j], j < len_s
+//     (so a convolution reads the image in place: a segment is one tap, or one kernel row of taps), or
+//   - from a packed panel [K][MR].
+// The same source compiles to AVX-512 (32 registers, L = 16), AVX2 (16 registers, L = 8) or SSE.
+#include <xsimd/xsimd.hpp>
+
+#include <vector>
+
+namespace mondi::kernels::detail {
+
+using vfloat = xsimd::batch<float>;
+constexpr int L = int(vfloat::size);
+constexpr int kVecRegs = L >= 16 ? 32 : 16;
+constexpr int kMaxNV = 3;
+// Rows of the register tile for an NV-vector panel: MR·NV accumulators + NV B vectors + 1 broadcast.
+constexpr int mr_for(int nv) {
+  return kVecRegs == 32 ? (nv == 3 ? 8 : nv == 2 ? 12 : 16) : (nv == 3 ? 4 : nv == 2 ? 6 : 8);
+}
+constexpr int kMaxMR = mr_for(1);
+
+// A column panel of the output: columns [n0, n0 + ncols) computed with nv vectors (ncols ≤ nv·L).
+struct Panel {
+  int n0, ncols, nv;
+  int nr() const { return nv * L; }
+  int mr() const { return mr_for(nv); }
+};
+
+// Splits N columns into panels of at most kMaxNV vectors, preferring equal full panels.
+inline std::vector<Panel> make_panels(int N) {
+  std::vector<Panel> out;
+  int nvec = (N + L - 1) / L;
+  int step = nvec % 3 == 0 ? 3 : nvec % 2 == 0 ? 2 : 3;
+  int n0 = 0;
+  while (n0 < N) {
+    int rem = (N - n0 + L - 1) / L;
+    int nv = rem == 4 ? 2 : (rem < step ? rem : step);
+    int nc = nv * L < N - n0 ? nv * L : N - n0;
+    out.push_back({n0, nc, nv});
+    n0 += nc;
+  }
+  return out;
+}
+
+template <int MR, int NV>
+inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int ncols, bool accumulate) {
+  constexpr int NR = NV * L;
+  if (ncols == NR) {
+    for (int m = 0; m < mrows; ++m)
+      for (int v = 0; v < NV; ++v) {
+        float* p = c[m] + v * L;
+        vfloat r = acc[m][v];
+        if (accumulate) r = vfloat::load_unaligned(p) + r;
+        r.store_unaligned(p);
+      }
+    return;
+  }
+  alignas(64) float t[NR];
+  for (int m = 0; m < mrows; ++m) {
+    for (int v = 0; v < NV; ++v) acc[m][v].store_aligned(t + v * L);
+    float* p = c[m];
+    if (accumulate)
+      for (int n = 0; n < ncols; ++n) p[n] = p[n] + t[n];
+    else
+      for (int n = 0; n < ncols; ++n) p[n] = t[n];
+  }
+}
+
+// A through row pointers: a[s·MR + m] points at len[s] floats of row m in segment s.
+template <int MR, int NV>
+void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, float* const* c, int mrows,
+              int ncols, bool accumulate) {
+  constexpr int NR = NV * L;
+  vfloat acc[MR][NV];
+#pragma GCC unroll 16
+  for (int m = 0; m < MR; ++m)
+#pragma GCC unroll 3
+    for (int v = 0; v < NV; ++v) acc[m][v] = vfloat(0.f);
+  for (int s = 0; s < nseg; ++s) {
+    const float* ap[MR];
+#pragma GCC unroll 16
+    for (int m = 0; m < MR; ++m) ap[m] = a[s * MR + m];
+    const int n = len[s];
+    for (int k = 0; k < n; ++k) {
+      vfloat bv[NV];
+#pragma GCC unroll 3
+      for (int v = 0; v < NV; ++v) bv[v] = vfloat::load_aligned(b + v * L);
+#pragma GCC unroll 16
+      for (int m = 0; m < MR; ++m) {
+        vfloat av(ap[m][k]);
+#pragma GCC unroll 3
+        for (int v = 0; v < NV; ++v) acc[m][v] = xsimd::fma(av, bv[v], acc[m][v]);
+      }
+      b += NR;
+    }
+  }
+  store_tile<MR, NV>(acc, c, mrows, ncols, accumulate);
+}
+
+// A from a packed panel [K][MR].
+template <int MR, int NV>
+void ukr_packed(int K, const float* a, const float* b, float* const* c, int mrows, int ncols, bool accumulate) {
+  constexpr int NR = NV * L;
+  vfloat acc[MR][NV];
+#pragma GCC unroll 16
+  for (int m = 0; m < MR; ++m)
+#pragma GCC unroll 3
+    for (int v = 0; v < NV; ++v) acc[m][v] = vfloat(0.f);
+  for (int k = 0; k < K; ++k) {
+    vfloat bv[NV];
+#pragma GCC unroll 3
+    for (int v = 0; v < NV; ++v) bv[v] = vfloat::load_aligned(b + v * L);
+#pragma GCC unroll 16
+    for (int m = 0; m < MR; ++m) {
+      vfloat av(a[m]);
+#pragma GCC unroll 3
+      for (int v = 0; v < NV; ++v) acc[m][v] = xsimd::fma(av, bv[v], acc[m][v]);
+    }
+    a += MR;
+    b += NR;
+  }
+  store_tile<MR, NV>(acc, c, mrows, ncols, accumulate);
+}
+
+inline void run_rows(const Panel& p, int nseg, const int* len, const float* const* a, const float* b,
+                     float* const* c, int mrows, bool accumulate) {
+  switch (p.nv) {
+    case 1: ukr_rows<mr_for(1), 1>(nseg, len, a, b, c, mrows, p.ncols, accumulate); break;
+    case 2: ukr_rows<mr_for(2), 2>(nseg, len, a, b, c, mrows, p.ncols, accumulate); break;
+    default: ukr_rows<mr_for(3), 3>(nseg, len, a, b, c, mrows, p.ncols, accumulate); break;
+  }
+}
+
+inline void run_packed(const Panel& p, int K, const float* a, const float* b, float* const* c, int mrows,
+                       bool accumulate) {
+  switch (p.nv) {
+    case 1: ukr_packed<mr_for(1), 1>(K, a, b, c, mrows, p.ncols, accumulate); break;
+    case 2: ukr_packed<mr_for(2), 2>(K, a, b, c, mrows, p.ncols, accumulate); break;
+    default: ukr_packed<mr_for(3), 3>(K, a, b, c, mrows, p.ncols, accumulate); break;
+  }
+}
+
+// Packs columns [p.n0, p.n0 + p.ncols) of the K×N matrix B(k, n) = src[k·rs + n·cs] into dst [K][NR].
+inline void pack_b(const Panel& p, int K, const float* src, long rs, long cs, float* dst) {
+  const int nr = p.nr();
+  for (int k = 0; k < K; ++k) {
+    const float* s = src + k * rs + p.n0 * cs;
+    float* d = dst + long(k) * nr;
+    int n = 0;
+    if (cs == 1)
+      for (; n < p.ncols; ++n) d[n] = s[n];
+    else
+      for (; n < p.ncols; ++n) d[n] = s[n * cs];
+    for (; n < nr; ++n) d[n] = 0.f;
+  }
+}
+
+}  // namespace mondi::kernels::detail
