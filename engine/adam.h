@@ -32,6 +32,11 @@ class Adam {
  private:
   ParamStore& ps_;
   AdamConfig cfg_;
+  struct Range {
+    int64_t offset, numel;
+    int group;
+  };
+  std::vector<Range> ranges_;
   std::vector<double> lr_;
   Tensor m_, v_;
   int64_t t_ = 0;

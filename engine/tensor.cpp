@@ -110,6 +110,13 @@ Tensor Tensor::reshape(const Shape& s) const {
   return t;
 }
 
+Tensor Tensor::slice_view(int64_t offset, const Shape& s) const {
+  if (offset < 0 || offset + shape_numel(s) > numel_)
+    throw std::invalid_argument("slice_view: " + shape_str(s) + " at offset " + std::to_string(offset) +
+                                " exceeds " + shape_str(shape_));
+  return view_of(storage_, offset_ + offset, s, dtype_);
+}
+
 Tensor Tensor::clone() const {
   Tensor t = empty(shape_, dtype_);
   std::memcpy(t.raw(), raw(), bytes());

@@ -58,6 +58,8 @@ class Tensor {
   const void* raw() const { return static_cast<const char*>(storage_->ptr) + offset_ * dtype_size(dtype_); }
 
   Tensor reshape(const Shape& s) const;  // same storage; numel must match
+  // A view of numel(s) elements starting `offset` elements into this tensor (same storage).
+  Tensor slice_view(int64_t offset, const Shape& s) const;
   Tensor clone() const;
   Tensor to(DType dt) const;  // converting copy (or *this when already of that type)
   void fill(double v);
