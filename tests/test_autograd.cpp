@@ -1,0 +1,98 @@
+// Tape semantics, parameter arena, Adam.
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "engine/adam.h"
+#include "engine/gradcheck.h"
+#include "engine/ops.h"
+#include "engine/parameters.h"
+
+using namespace mondi;
+
+TEST_CASE("backward walks the tape in reverse and sums fan-in") {
+  Var x(Tensor::from({3}, std::vector<double>{1, 2, 3}), true, "x");
+  Var y = mul(x, x);      // x²
+  Var z = add(y, x);      // x² + x  (x used twice: fan-in)
+  Var l = sum(z);
+  CHECK(tape_op_names() == std::vector<std::string>{"mul", "add", "sum"});
+  backward(l);
+  CHECK(tape_size() == 0);
+  for (int i = 0; i < 3; ++i) CHECK(x.grad().data<double>()[i] == doctest::Approx(2 * (i + 1) + 1));
+  // Gradients accumulate across backward calls.
+  backward(sum(mul(x, x)));
+  CHECK(x.grad().data<double>()[0] == doctest::Approx(3 + 2));
+  x.zero_grad();
+  CHECK(x.grad().data<double>()[0] == 0);
+}
+
+TEST_CASE("no-grad scopes record nothing and constants get no gradient") {
+  Var x(Tensor::from({2}, std::vector<double>{1, 2}), true);
+  {
+    NoGrad ng;
+    Var y = mul(x, x);
+    CHECK(!y.requires_grad());
+    CHECK(tape_size() == 0);
+  }
+  Var c = constant(Tensor::from({2}, std::vector<double>{5, 7}));
+  Var y = mul(x, stop_gradient(c));
+  backward(sum(y));
+  CHECK(!c.has_grad());
+  CHECK(x.grad().data<double>()[1] == 7);
+  CHECK_THROWS_AS(backward(sum(c)), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(backward(mul(x, x)), doctest::Contains("loss must be a scalar"), std::invalid_argument);
+}
+
+TEST_CASE("parameter arena: views, names, deterministic init") {
+  ParamStore ps;
+  Var a = ps.create("a.weight", {3, 3, 4, 8}, Init::xavier_normal(36, 72));
+  Var b = ps.create("b.weight", {5}, Init::constant(0.5), 1);
+  Var rm = ps.create_buffer("bn.running_mean", {5}, Init::zeros());
+  CHECK_THROWS_AS(ps.create("a.weight", {1}, Init::zeros()), std::invalid_argument);
+  ps.finalize(7);
+  CHECK(ps.numel() == 288 + 5 + 5);
+  CHECK(ps.trainable_numel() == 293);
+  CHECK(a.value().data<float>() == ps.values().data<float>());
+  CHECK(b.value().data<float>() == ps.values().data<float>() + 288);
+  CHECK(b.value().data<float>()[4] == 0.5f);
+  CHECK(!rm.requires_grad());
+  // Same seed -> same values; std close to Xavier's sqrt(2/(36+72)).
+  ParamStore ps2;
+  Var a2 = ps2.create("a.weight", {3, 3, 4, 8}, Init::xavier_normal(36, 72));
+  ps2.finalize(7);
+  double ss = 0;
+  for (int i = 0; i < 288; ++i) {
+    CHECK(a2.value().data<float>()[i] == a.value().data<float>()[i]);
+    ss += double(a.value().data<float>()[i]) * a.value().data<float>()[i];
+  }
+  CHECK(std::sqrt(ss / 288) == doctest::Approx(std::sqrt(2.0 / 108)).epsilon(0.15));
+  // Gradients land in the arena.
+  backward(sum(mul(b, b)));
+  CHECK(ps.grads().data<float>()[288] == 1.0f);
+  ps.zero_grad();
+  CHECK(ps.grads().data<float>()[288] == 0.0f);
+}
+
+TEST_CASE("Adam matches the closed-form PyTorch update, per-group learning rates") {
+  ParamStore ps(DType::F64);
+  Var w = ps.create("w", {2}, Init::constant(1.0), 0);
+  Var u = ps.create("u", {1}, Init::constant(-2.0), 1);
+  ps.finalize(0);
+  Adam opt(ps);
+  opt.set_group_lr(0, 0.1);
+  opt.set_group_lr(1, 0.01);
+  double m = 0, v = 0, theta = 1.0;
+  for (int t = 1; t <= 3; ++t) {
+    ps.zero_grad();
+    backward(add(sum(mul(w, w)), sum(u)));  // dL/dw = 2w, dL/du = 1
+    double g = 2 * theta;
+    m = 0.9 * m + 0.1 * g;
+    v = 0.999 * v + 0.001 * g * g;
+    theta -= (0.1 / (1 - std::pow(0.9, t))) * m / (std::sqrt(v) / std::sqrt(1 - std::pow(0.999, t)) + 1e-8);
+    opt.step();
+    CHECK(w.value().data<double>()[0] == doctest::Approx(theta).epsilon(1e-12));
+  }
+  // With a constant gradient, Adam moves by ≈ lr per step.
+  CHECK(u.value().data<double>()[0] == doctest::Approx(-2.0 - 3 * 0.01).epsilon(1e-6));
+  CHECK(opt.steps() == 3);
+}

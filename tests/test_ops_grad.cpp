@@ -1,0 +1,109 @@
+// Gradient checks in double precision (central differences, random projection) for every engine op.
+#include <doctest/doctest.h>
+
+#include "engine/gradcheck.h"
+#include "engine/ops.h"
+
+using namespace mondi;
+
+namespace {
+void expect_ok(const GradcheckResult& r, const char* what, double tol = 1e-6) {
+  INFO(what << ": max rel err " << r.max_rel_err << " (" << r.worst << ")");
+  CHECK(r.accumulates);
+  CHECK(r.max_rel_err <= tol);
+}
+using Fn = std::function<Var(const std::vector<Var>&)>;
+}  // namespace
+
+TEST_CASE("gradcheck: elementwise ops with broadcasting over channels and batch") {
+  Tensor a = random_tensor({2, 3, 4, 5}, 1), b = random_tensor({2, 3, 4, 5}, 2, 0.5, 2.0);
+  Tensor bc = random_tensor({2, 3, 4, 1}, 3, 0.5, 2.0), bb = random_tensor({1, 3, 4, 5}, 4, 0.5, 2.0);
+  Tensor bch = random_tensor({1, 1, 1, 5}, 5, 0.5, 2.0);
+  expect_ok(gradcheck([](auto& v) { return add(v[0], v[1]); }, {a, bc}), "add over channels");
+  expect_ok(gradcheck([](auto& v) { return sub(v[0], v[1]); }, {a, bb}), "sub over batch");
+  expect_ok(gradcheck([](auto& v) { return mul(v[0], v[1]); }, {a, bch}), "mul per channel");
+  expect_ok(gradcheck([](auto& v) { return div(v[0], v[1]); }, {a, b}), "div");
+  expect_ok(gradcheck([](auto& v) { return div(v[1], v[0]); }, {bc, a}), "div broadcast numerator");
+  expect_ok(gradcheck([](auto& v) { return add_scalar(mul_scalar(v[0], -1.5), 2.0); }, {a}), "scalar ops");
+  expect_ok(gradcheck([](auto& v) { return exp(v[0]); }, {a}), "exp");
+  expect_ok(gradcheck([](auto& v) { return log(v[0]); }, {b}), "log");
+  expect_ok(gradcheck([](auto& v) { return sqrt(v[0]); }, {b}), "sqrt");
+  expect_ok(gradcheck([](auto& v) { return square(v[0]); }, {a}), "square");
+  // abs and clamp: values kept away from the kinks by construction of the inputs.
+  Tensor away = random_tensor({3, 7}, 6, 0.1, 1.0);
+  for (int64_t i = 0; i < away.numel(); i += 2) away.data<double>()[i] *= -1;
+  expect_ok(gradcheck([](auto& v) { return abs(v[0]); }, {away}), "abs");
+  expect_ok(gradcheck([](auto& v) { return clamp(v[0], -0.5, 0.55); }, {away}), "clamp");
+  CHECK_THROWS_WITH_AS(add(Var(a), Var(random_tensor({2, 3, 5, 5}, 1))), doctest::Contains("cannot broadcast"),
+                       std::invalid_argument);
+}
+
+TEST_CASE("gradcheck: activations") {
+  Tensor away = random_tensor({2, 5, 3}, 7, 0.05, 1.0);
+  for (int64_t i = 0; i < away.numel(); i += 3) away.data<double>()[i] *= -1;
+  expect_ok(gradcheck([](auto& v) { return relu(v[0]); }, {away}), "relu");
+  expect_ok(gradcheck([](auto& v) { return leaky_relu(v[0], 0.2); }, {away}), "leaky_relu");
+  expect_ok(gradcheck([](auto& v) { return sigmoid(v[0]); }, {random_tensor({4, 9}, 8, -4, 4)}), "sigmoid");
+}
+
+TEST_CASE("gradcheck: shape ops and reductions") {
+  Tensor a = random_tensor({2, 3, 4, 2}, 9), b = random_tensor({2, 3, 4, 3}, 10), c = random_tensor({2, 3, 4, 1}, 11);
+  expect_ok(gradcheck([](auto& v) { return concat({v[0], v[1], v[2]}); }, {a, b, c}), "concat channels");
+  expect_ok(gradcheck([](auto& v) { return concat({v[0], v[1]}, 0); }, {a, a}), "concat batch");
+  expect_ok(gradcheck([](auto& v) { return mul(split(v[0], {1, 2})[1], split(v[0], {1, 2})[1]); }, {b}), "split");
+  expect_ok(gradcheck([](auto& v) { return slice(v[0], 2, 1, 2); }, {b}), "slice");
+  expect_ok(gradcheck([](auto& v) { return reshape(v[0], {6, 8}); }, {a}), "reshape");
+  Tensor img = random_tensor({2, 7, 9, 3}, 12);
+  expect_ok(gradcheck([](auto& v) { return resize_nearest(v[0], 14, 18); }, {img}), "resize x2");
+  expect_ok(gradcheck([](auto& v) { return resize_nearest(v[0], 4, 5); }, {img}), "resize down");
+  expect_ok(gradcheck([](auto& v) { return resize_nearest(v[0], 11, 13); }, {img}), "resize odd");
+  expect_ok(gradcheck([](auto& v) { return sum(v[0]); }, {img}), "sum");
+  expect_ok(gradcheck([](auto& v) { return mean(v[0]); }, {img}), "mean");
+  expect_ok(gradcheck([](auto& v) { return mean(v[0], {1, 2}); }, {img}), "mean over H,W");
+  expect_ok(gradcheck([](auto& v) { return sum(v[0], {0, 3}); }, {img}), "sum over N,C");
+}
+
+TEST_CASE("resize_nearest follows PyTorch's legacy nearest rule") {
+  Tensor x = Tensor::from({1, 1, 3, 1}, std::vector<double>{10, 20, 30});
+  Var y = resize_nearest(Var(x), 1, 7);  // src = floor(dst * 3 / 7)
+  std::vector<double> expect{10, 10, 10, 20, 20, 30, 30};
+  CHECK(y.value().to_vector() == expect);
+}
+
+TEST_CASE("gradcheck: batch norm (training mode) and strided max pool") {
+  Tensor x = random_tensor({2, 3, 5, 4}, 13), gm = random_tensor({4}, 14, 0.5, 1.5), bt = random_tensor({4}, 15);
+  expect_ok(gradcheck(
+                [](auto& v) {
+                  return batch_norm_train(v[0], v[1], v[2], Tensor::zeros({4}, DType::F64), Tensor::full({4}, 1.0, DType::F64));
+                },
+                {x, gm, bt}),
+            "batch_norm");
+  Tensor p = random_tensor({2, 7, 9, 3}, 16);  // distinct values: the arg-max is locally constant
+  expect_ok(gradcheck([](auto& v) { return max_pool2d(v[0], 3, 2, 1); }, {p}), "max_pool 3x3 s2 p1");
+}
+
+TEST_CASE("gradcheck: convolutions (strided, padded, grouped, depthwise, odd sizes)") {
+  struct Case {
+    int N, H, W, Cin, Cout, k, stride, pad, groups;
+  };
+  const Case cases[] = {
+      {1, 7, 9, 3, 5, 3, 1, 1, 1}, {2, 7, 9, 3, 4, 3, 2, 1, 1}, {1, 6, 5, 4, 6, 3, 1, 1, 2},
+      {1, 7, 9, 5, 5, 3, 2, 1, 5}, {2, 5, 7, 3, 2, 1, 1, 0, 1}, {1, 7, 9, 3, 2, 1, 2, 0, 1},
+      {1, 9, 8, 2, 3, 5, 1, 2, 1}, {1, 11, 10, 2, 2, 7, 2, 3, 1},
+  };
+  for (const Case& c : cases) {
+    Tensor x = random_tensor({c.N, c.H, c.W, c.Cin}, 20 + c.k + c.H);
+    Tensor w = random_tensor({c.k, c.k, c.Cin / c.groups, c.Cout}, 30 + c.Cout);
+    Conv2dArgs a{c.stride, c.pad, c.groups};
+    INFO("conv " << c.Cin << "->" << c.Cout << " k" << c.k << " s" << c.stride << " g" << c.groups);
+    expect_ok(gradcheck([a](auto& v) { return conv2d(v[0], v[1], a); }, {x, w}), "conv2d");
+  }
+  Tensor x = random_tensor({2, 7, 9, 4}, 40), wd = random_tensor({3, 3, 1, 4}, 41), wp = random_tensor({1, 1, 4, 6}, 42);
+  expect_ok(gradcheck([](auto& v) { return depthwise_separable_conv2d(v[0], v[1], v[2], 2); }, {x, wd, wp}),
+            "depthwise separable");
+}
+
+TEST_CASE("conv2d rejects mismatched shapes with a clear message") {
+  Var x(Tensor::zeros({1, 5, 5, 3})), w(Tensor::zeros({3, 3, 4, 8}));
+  CHECK_THROWS_WITH_AS(conv2d(x, w), doctest::Contains("expects 4 input channels"), std::invalid_argument);
+}
