@@ -1,0 +1,220 @@
+// Convolution kernels: fast (implicit GEMM / depthwise) against the plain references, exact small-integer
+// cases, thread-count determinism, and float64 central-difference gradient checks of the references.
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "engine/rng.h"
+#include "kernels/conv2d.h"
+#include "kernels/depthwise.h"
+
+using namespace mondi;
+using namespace mondi::kernels;
+
+namespace {
+
+ConvGeom geom(int N, int H, int W, int Cin, int Cout, int K, int s, int p, int groups, int KW = 0) {
+  ConvGeom g;
+  g.N = N, g.H = H, g.W = W, g.Cin = Cin, g.Cout = Cout, g.KH = K, g.KW = KW ? KW : K;
+  g.stride = s, g.pad = p, g.groups = groups;
+  return g;
+}
+
+const std::vector<ConvGeom>& shapes() {
+  static const std::vector<ConvGeom> v = {
+      geom(1, 7, 9, 3, 5, 3, 1, 1, 1),    geom(2, 7, 9, 5, 3, 3, 2, 1, 1),   geom(1, 7, 9, 3, 48, 3, 1, 1, 1),
+      geom(2, 9, 7, 16, 16, 3, 1, 1, 1),  geom(1, 11, 13, 48, 40, 3, 2, 1, 1), geom(2, 7, 9, 4, 6, 1, 1, 0, 1),
+      geom(1, 7, 9, 5, 7, 1, 2, 0, 1),    geom(1, 7, 9, 3, 5, 5, 1, 2, 1),   geom(1, 9, 11, 3, 4, 7, 2, 3, 1),
+      geom(2, 7, 9, 6, 9, 3, 1, 1, 3),    geom(1, 8, 10, 4, 8, 3, 2, 1, 2),  geom(2, 7, 9, 5, 5, 3, 1, 1, 5),
+      geom(1, 7, 9, 20, 20, 3, 2, 1, 20), geom(1, 9, 7, 17, 17, 5, 1, 2, 17), geom(1, 7, 9, 3, 5, 3, 1, 0, 1),
+      geom(1, 6, 6, 3, 5, 4, 2, 1, 1),    geom(1, 7, 9, 35, 64, 3, 1, 1, 1), geom(1, 10, 11, 3, 5, 3, 3, 1, 1),
+      geom(1, 5, 6, 2, 3, 3, 1, 2, 1),    geom(1, 7, 9, 3, 5, 1, 1, 1, 1),   geom(3, 5, 7, 7, 33, 3, 1, 1, 1),
+      geom(1, 7, 9, 3, 5, 3, 1, 1, 1, 5), geom(1, 7, 9, 64, 16, 3, 2, 1, 1),
+      // wide rows, so whole row tiles lie inside the image (the contiguous kernel-row segments)
+      geom(1, 5, 40, 16, 16, 3, 1, 1, 1), geom(1, 4, 50, 3, 48, 3, 1, 1, 1), geom(2, 6, 64, 5, 20, 3, 2, 1, 1),
+      geom(1, 5, 70, 12, 24, 5, 1, 2, 1), geom(1, 4, 66, 8, 8, 3, 2, 1, 1),
+  };
+  return v;
+}
+
+template <class T>
+std::vector<T> random_vec(size_t n, uint64_t stream, bool small_int) {
+  Rng r(11, stream);
+  std::vector<T> v(n);
+  for (size_t i = 0; i < n; ++i) v[i] = small_int ? T(int(r.below(i, 5)) - 2) : T(r.uniform(i, -1, 1));
+  return v;
+}
+
+std::vector<double> to_d(const std::vector<float>& v) { return {v.begin(), v.end()}; }
+
+// Counts elements of `fast` that differ from `ref` (exactly, or by more than tol·(1 + |ref|)).
+int mismatches(const std::vector<float>& fast, const std::vector<double>& ref, bool exact, double tol) {
+  int bad = 0;
+  for (size_t i = 0; i < fast.size(); ++i)
+    if (exact ? double(fast[i]) != ref[i] : std::abs(fast[i] - ref[i]) > tol * (1 + std::abs(ref[i]))) ++bad;
+  return bad;
+}
+
+void compare_fast_ref(const ConvGeom& g, bool small_int, uint64_t seed) {
+  INFO(g.str() << std::string(small_int ? " small-int" : " random"));
+  const double tol = 2e-6 * g.KH * g.KW * g.cin_g() + 1e-6;
+  auto x = random_vec<float>(g.x_size(), seed, small_int), w = random_vec<float>(g.w_size(), seed + 1, small_int);
+  auto dy = random_vec<float>(g.y_size(), seed + 2, small_int);
+  std::vector<float> y(g.y_size(), 1e30f);
+  conv2d_forward(g, x.data(), w.data(), y.data());
+  std::vector<double> yr(g.y_size());
+  conv2d_forward_ref<double>(g, to_d(x).data(), to_d(w).data(), yr.data());
+  CHECK(mismatches(y, yr, small_int, tol) == 0);
+
+  auto dx = random_vec<float>(g.x_size(), seed + 3, small_int);  // backward adds into existing values
+  auto dxr = to_d(dx);
+  conv2d_backward_data(g, dy.data(), w.data(), dx.data());
+  conv2d_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), dxr.data());
+  CHECK(mismatches(dx, dxr, small_int, 2e-6 * g.KH * g.KW * g.cout_g() + 1e-6) == 0);
+
+  auto dw = random_vec<float>(g.w_size(), seed + 4, small_int);
+  auto dwr = to_d(dw);
+  conv2d_backward_weights(g, x.data(), dy.data(), dw.data());
+  conv2d_backward_weights_ref<double>(g, to_d(x).data(), to_d(dy).data(), dwr.data());
+  CHECK(mismatches(dw, dwr, small_int, 2e-6 * g.N * g.Ho() * g.Wo() + 1e-6) == 0);
+}
+
+}  // namespace
+
+TEST_CASE("conv2d fast kernels match the reference on random shapes") {
+  uint64_t seed = 1;
+  for (const ConvGeom& g : shapes()) compare_fast_ref(g, false, seed += 10);
+}
+
+TEST_CASE("conv2d fast kernels are exact on small integers") {
+  uint64_t seed = 1000;
+  for (const ConvGeom& g : shapes()) compare_fast_ref(g, true, seed += 10);
+  // A hand-checked 1-channel 3x3 case: all-ones weights sum each 3x3 neighbourhood (zero padded).
+  ConvGeom g = geom(1, 3, 3, 1, 1, 3, 1, 1, 1);
+  const float x[9] = {1, 2, 3, 4, 5, 6, 7, 8, 9}, w[9] = {1, 1, 1, 1, 1, 1, 1, 1, 1};
+  float y[9];
+  conv2d_forward(g, x, w, y);
+  const float expect[9] = {12, 21, 16, 27, 45, 33, 24, 39, 28};
+  for (int i = 0; i < 9; ++i) CHECK(y[i] == expect[i]);
+}
+
+TEST_CASE("conv2d and depthwise kernels are bitwise independent of the thread count") {
+  const std::vector<ConvGeom> gs = {geom(2, 23, 31, 16, 24, 3, 1, 1, 1), geom(2, 24, 30, 24, 40, 3, 2, 1, 1),
+                                    geom(2, 23, 31, 20, 36, 1, 1, 0, 1), geom(2, 23, 31, 32, 32, 3, 2, 1, 32),
+                                    geom(1, 40, 40, 8, 12, 3, 1, 1, 2)};
+  const int saved = omp_get_max_threads();
+  for (const ConvGeom& g : gs) {
+    INFO(g.str());
+    auto x = random_vec<float>(g.x_size(), 1, false), w = random_vec<float>(g.w_size(), 2, false);
+    auto dy = random_vec<float>(g.y_size(), 3, false);
+    std::vector<float> out[2][3];
+    for (int t = 0; t < 2; ++t) {
+      omp_set_num_threads(t + 1);
+      out[t][0].assign(g.y_size(), 0.f);
+      out[t][1].assign(g.x_size(), 0.5f);
+      out[t][2].assign(g.w_size(), 0.25f);
+      conv2d_forward(g, x.data(), w.data(), out[t][0].data());
+      conv2d_backward_data(g, dy.data(), w.data(), out[t][1].data());
+      conv2d_backward_weights(g, x.data(), dy.data(), out[t][2].data());
+    }
+    for (int k = 0; k < 3; ++k)
+      CHECK(std::memcmp(out[0][k].data(), out[1][k].data(), out[0][k].size() * sizeof(float)) == 0);
+  }
+  omp_set_num_threads(saved);
+}
+
+TEST_CASE("depthwise kernels match their reference and the general reference") {
+  const std::vector<ConvGeom> gs = {geom(2, 7, 9, 5, 5, 3, 1, 1, 5),    geom(1, 7, 9, 37, 37, 3, 2, 1, 37),
+                                    geom(1, 9, 11, 16, 16, 5, 1, 2, 16), geom(2, 8, 6, 3, 3, 3, 2, 0, 3),
+                                    geom(1, 7, 9, 48, 48, 7, 2, 3, 48)};
+  uint64_t seed = 500;
+  for (const ConvGeom& g : gs)
+    for (bool small_int : {false, true}) {
+      int bad_general = 0;
+      INFO(g.str() << std::string(small_int ? " small-int" : " random"));
+      auto x = random_vec<float>(g.x_size(), seed++, small_int), w = random_vec<float>(g.w_size(), seed++, small_int);
+      auto dy = random_vec<float>(g.y_size(), seed++, small_int);
+      std::vector<float> y(g.y_size());
+      std::vector<double> yr(g.y_size()), yg(g.y_size());
+      depthwise_forward(g, x.data(), w.data(), y.data());
+      depthwise_forward_ref<double>(g, to_d(x).data(), to_d(w).data(), yr.data());
+      conv2d_forward_ref<double>(g, to_d(x).data(), to_d(w).data(), yg.data());
+      CHECK(mismatches(y, yr, small_int, 1e-5) == 0);
+      CHECK(yr == yg);
+      auto dx = random_vec<float>(g.x_size(), seed++, small_int);
+      auto dxr = to_d(dx), dxg = to_d(dx);
+      depthwise_backward_data(g, dy.data(), w.data(), dx.data());
+      depthwise_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), dxr.data());
+      conv2d_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), dxg.data());
+      CHECK(mismatches(dx, dxr, small_int, 1e-5) == 0);
+      for (size_t i = 0; i < dxg.size(); ++i) bad_general += std::abs(dxg[i] - dxr[i]) > 1e-12;
+      CHECK(bad_general == 0);
+      auto dw = random_vec<float>(g.w_size(), seed++, small_int);
+      auto dwr = to_d(dw);
+      depthwise_backward_weights(g, x.data(), dy.data(), dw.data());
+      depthwise_backward_weights_ref<double>(g, to_d(x).data(), to_d(dy).data(), dwr.data());
+      CHECK(mismatches(dw, dwr, small_int, 1e-4) == 0);
+    }
+  CHECK_THROWS_AS(depthwise_forward(geom(1, 5, 5, 4, 8, 3, 1, 1, 4), nullptr, nullptr, nullptr),
+                  std::invalid_argument);
+}
+
+namespace {
+
+// loss(x, w) = Σ r·forward(x, w); checks backward_data / backward_weights (with r as dy) against
+// central differences in double precision.
+void gradcheck(const ConvGeom& g,
+               const std::function<void(const ConvGeom&, const double*, const double*, double*)>& fwd,
+               const std::function<void(const ConvGeom&, const double*, const double*, double*)>& bwd_data,
+               const std::function<void(const ConvGeom&, const double*, const double*, double*)>& bwd_w) {
+  INFO(g.str());
+  auto x = random_vec<double>(g.x_size(), 21, false), w = random_vec<double>(g.w_size(), 22, false);
+  auto r = random_vec<double>(g.y_size(), 23, false);
+  auto loss = [&](const std::vector<double>& xx, const std::vector<double>& ww) {
+    std::vector<double> y(g.y_size());
+    fwd(g, xx.data(), ww.data(), y.data());
+    double s = 0;
+    for (size_t i = 0; i < y.size(); ++i) s += r[i] * y[i];
+    return s;
+  };
+  std::vector<double> dx(g.x_size(), 0.0), dw(g.w_size(), 0.0);
+  bwd_data(g, r.data(), w.data(), dx.data());
+  bwd_w(g, x.data(), r.data(), dw.data());
+  const double h = 1e-5;
+  double worst = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    auto xp = x, xm = x;
+    xp[i] += h, xm[i] -= h;
+    worst = std::max(worst, std::abs((loss(xp, w) - loss(xm, w)) / (2 * h) - dx[i]) / (1 + std::abs(dx[i])));
+  }
+  for (size_t i = 0; i < w.size(); ++i) {
+    auto wp = w, wm = w;
+    wp[i] += h, wm[i] -= h;
+    worst = std::max(worst, std::abs((loss(x, wp) - loss(x, wm)) / (2 * h) - dw[i]) / (1 + std::abs(dw[i])));
+  }
+  CHECK(worst < 1e-7);
+}
+
+}  // namespace
+
+TEST_CASE("float64 gradient check of the reference convolutions") {
+  for (const ConvGeom& g : {geom(1, 7, 9, 3, 5, 3, 1, 1, 1), geom(2, 7, 9, 3, 2, 3, 2, 1, 1),
+                            geom(1, 6, 7, 4, 6, 3, 2, 1, 2), geom(1, 7, 5, 2, 3, 5, 1, 2, 1),
+                            geom(1, 7, 9, 3, 5, 1, 2, 0, 1), geom(1, 6, 8, 3, 2, 4, 2, 1, 1, 3)})
+    gradcheck(g, conv2d_forward_ref<double>, conv2d_backward_data_ref<double>, conv2d_backward_weights_ref<double>);
+  for (const ConvGeom& g : {geom(1, 7, 9, 3, 3, 3, 1, 1, 3), geom(2, 7, 9, 5, 5, 3, 2, 1, 5)})
+    gradcheck(g, depthwise_forward_ref<double>, depthwise_backward_data_ref<double>,
+              depthwise_backward_weights_ref<double>);
+}
+
+TEST_CASE("conv2d rejects invalid geometry") {
+  float buf[64] = {};
+  CHECK_THROWS_AS(conv2d_forward(geom(1, 5, 5, 3, 4, 3, 1, 1, 2), buf, buf, buf), std::invalid_argument);
+  CHECK_THROWS_AS(conv2d_forward(geom(1, 2, 2, 1, 1, 5, 1, 0, 1), buf, buf, buf), std::invalid_argument);
+}
