@@ -1,0 +1,108 @@
+#pragma once
+// `mondi train`: the student (or KBNet) and, for monocular supervision, PoseNet, trained jointly
+// with two Adam optimisers. One step reads top to bottom in Trainer::train_step:
+//   load batch → augment (loader thread) → student forward → poses → reconstructions →
+//   teacher residuals and selection (no grad) → monitor → losses → backward → optimiser steps → log.
+// Checkpoints hold everything needed to resume bit-exactly (both networks, both optimisers, the step;
+// data order and all randomness are pure functions of (seed, step)).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/adam.h"
+#include "model/depth_net.h"
+#include "model/posenet.h"
+#include "train/data/augment.h"
+#include "train/data/batch_loader.h"
+#include "train/data/dataset.h"
+#include "train/ensemble.h"
+#include "train/eval/metrics.h"
+#include "train/losses.h"
+#include "train/schedule.h"
+
+namespace mondi::train {
+
+struct TrainConfig {
+  data::DatasetConfig train_data;
+  std::optional<data::DatasetConfig> val_data;
+  data::AugmentConfig augment;
+  model::DepthNetConfig depth_net = model::DepthNetConfig::student();
+  model::PoseNetConfig pose_net;
+
+  bool monocular = true;     // temporal triplets (needs poses: PoseNet or given)
+  bool stereo = false;       // stereo pairs with focal·baseline
+  bool use_given_pose = false;  // true relative poses from the pose lists instead of PoseNet
+
+  LossConfig loss;
+  EnsembleConfig ensemble;
+  int epoch_pose_for_ensemble = 10;  // temporal views enter selection from this (1-based) epoch
+
+  int n_batch = 8;
+  PiecewiseSchedule lr_depth{{5e-4, 2e-4, 5e-5}, {15, 20, 50}, "--learning_rates_depth"};
+  PiecewiseSchedule lr_pose{{5e-4, 2e-4, 5e-5}, {15, 20, 50}, "--learning_rates_pose"};
+  PiecewiseSchedule aug_prob{{1.0}, {-1}, "--augmentation_probabilities"};
+  double weight_decay_depth = 0, weight_decay_pose = 0;
+  int64_t max_steps = -1;  // stop early (tests, quick runs); −1 = run the whole schedule
+
+  std::string checkpoint_path;  // output folder (required)
+  int n_checkpoint = 1000;
+  int n_summary = 1000;         // image summaries (PNG) every n steps; 0 = never
+  int n_log = 1;                // CSV row every n steps
+  int64_t validation_start_step = 0;
+  eval::EvalRange eval_range = eval::kVoidRange;
+  std::string resume_path;      // a checkpoint written by this trainer
+  std::string depth_model_restore_path;  // initial depth weights (any checkpoint with a depth net)
+  uint64_t seed = 1;
+  bool background_loader = true;
+  bool quiet = false;
+};
+
+struct StepStats {
+  int64_t step = 0;
+  int epoch = 0;
+  LossTerms loss;
+  double mean_q = 0, lr_depth = 0, lr_pose = 0, step_seconds = 0, wait_seconds = 0;
+  std::vector<double> win_fraction;
+  bool warmup = false;
+};
+
+struct ValidationResult {
+  int64_t step = 0;
+  eval::MetricSummary summary;
+};
+
+class Trainer {
+ public:
+  explicit Trainer(TrainConfig cfg);
+  ~Trainer();
+  // Runs until the schedule (or max_steps) ends; returns the final validation (if any).
+  std::optional<ValidationResult> run();
+
+  model::DepthNet& depth_net() { return *depth_; }
+  model::PoseNet* pose_net() { return pose_.get(); }
+  int64_t step() const { return step_; }
+  const TrainConfig& config() const { return cfg_; }
+
+  void save_checkpoint(const std::string& path) const;
+  void load_checkpoint(const std::string& path);
+  ValidationResult validate();
+
+ private:
+  StepStats train_step(const data::Batch& b, int epoch);
+  void write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens);
+  void log_row(const StepStats& s);
+
+  TrainConfig cfg_;
+  std::unique_ptr<data::Dataset> train_ds_, val_ds_;
+  std::unique_ptr<model::DepthNet> depth_;
+  std::unique_ptr<model::PoseNet> pose_;
+  std::unique_ptr<Adam> opt_depth_, opt_pose_;
+  int64_t step_ = 0;
+  std::vector<int64_t> wins_;  // selection statistics since the last checkpoint
+  std::optional<eval::DepthMetrics> best_;
+  FILE* csv_ = nullptr;
+};
+
+}  // namespace mondi::train
