@@ -58,7 +58,7 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
     opt_pose_ = std::make_unique<Adam>(pose_->params(), AdamConfig{0.9, 0.999, 1e-8, cfg_.weight_decay_pose});
   }
   wins_.assign(train_ds_->n_teachers(), 0);
-  if (!cfg_.depth_model_restore_path.empty()) load_checkpoint(cfg_.depth_model_restore_path);
+  if (!cfg_.depth_model_restore_path.empty()) load_checkpoint(cfg_.depth_model_restore_path, true);
   if (!cfg_.resume_path.empty()) load_checkpoint(cfg_.resume_path);
 }
 

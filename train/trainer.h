@@ -86,7 +86,8 @@ class Trainer {
   const TrainConfig& config() const { return cfg_; }
 
   void save_checkpoint(const std::string& path) const;
-  void load_checkpoint(const std::string& path);
+  // Full state (resume) or, with weights_only, just the depth network's weights.
+  void load_checkpoint(const std::string& path, bool weights_only = false);
   ValidationResult validate();
 
  private:
