@@ -1,0 +1,223 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "data_fixture.h"
+#include "engine/npy.h"
+#include "engine/png.h"
+#include "train/data/dataset.h"
+#include "train/data/formats.h"
+#include "train/data/path_list.h"
+
+using namespace mondi;
+using namespace mondi::data;
+using namespace mondi::data::testing;
+namespace fs = std::filesystem;
+
+static void write_text(const fs::path& p, const std::string& s) {
+  std::ofstream f(p, std::ios::trunc);
+  f << s;
+}
+
+static bool same(const Tensor& a, const Tensor& b) { return a.shape() == b.shape() && a.to_vector() == b.to_vector(); }
+
+TEST_CASE("path lists: one path per line, stop at the first empty line, resolve against the root") {
+  auto dir = temp_folder("pathlist");
+  write_text(dir / "list.txt", "a/b.png\r\n/abs/c.png\n  d.png \n\nafter_blank.png\n");
+  PathList l = read_path_list((dir / "list.txt").string(), "/root");
+  REQUIRE(l.size() == 3);
+  CHECK(l.paths[0] == "/root/a/b.png");
+  CHECK(l.paths[1] == "/abs/c.png");
+  CHECK(l.paths[2] == "/root/d.png");
+  CHECK(l.where(2) == (dir / "list.txt").string() + ":3");
+  PathList rel = read_path_list((dir / "list.txt").string());
+  CHECK(rel.paths[0] == "a/b.png");
+
+  write_path_list((dir / "out.txt").string(), {"x.png", "y/z.png"});
+  CHECK(read_path_list((dir / "out.txt").string()).paths == std::vector<std::string>{"x.png", "y/z.png"});
+
+  std::string e = error_of([&] { read_path_list((dir / "missing.txt").string()); });
+  CHECK(e.find("missing.txt") != std::string::npos);
+  CHECK(e.find("not found") != std::string::npos);
+  write_text(dir / "empty.txt", "\nfoo\n");
+  e = error_of([&] { read_path_list((dir / "empty.txt").string()); });
+  CHECK(e.find("empty.txt: no entries") != std::string::npos);
+
+  PathList two = read_path_list((dir / "out.txt").string());
+  e = error_of([&] { check_aligned(l, two); });
+  CHECK(e.find("out.txt has 2 entries") != std::string::npos);
+  CHECK(e.find("list.txt:3") != std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("image triplets split into [t-d | t | t+d] and round-trip exactly") {
+  auto dir = temp_folder("triplet");
+  Tensor a = test_image(5, 7, 1), b = test_image(5, 7, 2), c = test_image(5, 7, 3);
+  auto p = (dir / "t.png").string();
+  write_image_triplet(p, a, b, c);
+  Image8 raw = read_png8(p);
+  CHECK(raw.W == 21);
+  CHECK(raw.H == 5);
+  CHECK(float(raw.px[3 * 7]) == b.data<float>()[0]);  // row 0, column 7 = first pixel of I_t
+  ImageTriplet t = read_image_triplet(p);
+  CHECK(same(t.prev, a));
+  CHECK(same(t.cur, b));
+  CHECK(same(t.next, c));
+
+  write_image((dir / "odd.png").string(), test_image(4, 8, 9));
+  std::string e = error_of([&] { read_image_triplet((dir / "odd.png").string()); });
+  CHECK(e.find("odd.png") != std::string::npos);
+  CHECK(e.find("not divisible by 3") != std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("depth, validity, intrinsics, focal-baseline and pose files round-trip") {
+  auto dir = temp_folder("formats");
+  Tensor z = test_depth(9, 11, 5, 0.3);
+  write_depth((dir / "z.png").string(), z);
+  CHECK(same(read_depth((dir / "z.png").string()), z));  // multiples of 1/256 survive exactly
+  write_validity((dir / "v.png").string(), validity_from_depth(z));
+  Image16 vraw = read_png16((dir / "v.png").string());
+  for (std::size_t i = 0; i < vraw.px.size(); ++i) CHECK((vraw.px[i] == 0 || vraw.px[i] == 256));
+  CHECK(same(read_validity((dir / "v.png").string()), validity_from_depth(z)));
+
+  Mat3 K = {570.342, 0, 320, 0, 570.5, 240.25, 0, 0, 1};
+  write_intrinsics_npy((dir / "K.npy").string(), K);
+  Tensor Kt = load_npy((dir / "K.npy").string());
+  CHECK(Kt.shape() == Shape{3, 3});
+  Mat3 Kn = read_intrinsics((dir / "K.npy").string());
+  for (int i = 0; i < 9; ++i) CHECK(Kn[i] == double(float(K[i])));
+  write_intrinsics_txt((dir / "K.txt").string(), K);
+  CHECK(read_intrinsics((dir / "K.txt").string()) == K);
+  write_text(dir / "K9.txt", "520.9 0 325.1 0 521.0 249.7 0 0 1");  // KITTI style: 9 numbers on a line
+  CHECK(read_intrinsics((dir / "K9.txt").string())[5] == 249.7);
+  write_text(dir / "K8.txt", "1 0 0 0 1 0 0 0");
+  std::string e = error_of([&] { read_intrinsics((dir / "K8.txt").string()); });
+  CHECK(e.find("K8.txt") != std::string::npos);
+  CHECK(e.find("found 8") != std::string::npos);
+  write_text(dir / "Kbad.txt", "1 0 0 0 1 0 0 0 x");
+  e = error_of([&] { read_intrinsics((dir / "Kbad.txt").string()); });
+  CHECK(e.find("not a number: 'x'") != std::string::npos);
+
+  write_focal_baseline((dir / "fb.npy").string(), {721.5377, 0.5372});
+  auto fb = read_focal_baseline((dir / "fb.npy").string());
+  CHECK(fb[0] == double(721.5377f));
+  CHECK(fb[1] == double(0.5372f));
+
+  RelativePoses p{mat4_identity(), mat4_identity()};
+  double c = std::cos(0.1), s = std::sin(0.1);
+  p.to_prev = {c, -s, 0, 0.1, s, c, 0, -0.2, 0, 0, 1, 0.3, 0, 0, 0, 1};
+  p.to_next = mat4_rigid_inverse(p.to_prev);
+  write_pose_file((dir / "pose.txt").string(), p);
+  RelativePoses q = read_pose_file((dir / "pose.txt").string());
+  CHECK(q.to_prev == p.to_prev);
+  CHECK(q.to_next == p.to_next);
+  Mat4 I = mat4_mul(q.to_prev, q.to_next);
+  for (int i = 0; i < 16; ++i) CHECK(I[i] == doctest::Approx(mat4_identity()[i]).epsilon(1e-12));
+  write_text(dir / "badpose.txt", "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1  1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 2");
+  e = error_of([&] { read_pose_file((dir / "badpose.txt").string()); });
+  CHECK(e.find("T_{t->t+1} is not a rigid transform") != std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("dataset loads every field of a VOID-layout sample") {
+  TinySet s = make_tiny_set("ds_void", 3, 6, 8, 2, false);
+  Dataset ds(tiny_config(s, false));
+  CHECK(ds.size() == 3);
+  CHECK(ds.n_teachers() == 2);
+  CHECK_FALSE(ds.stereo());
+  Sample x = ds.load(1);
+  CHECK(x.index == 1);
+  CHECK(x.has_triplet());
+  CHECK(same(x.image_prev, test_image(6, 8, 3)));
+  CHECK(same(x.image, test_image(6, 8, 4)));
+  CHECK(same(x.image_next, test_image(6, 8, 5)));
+  CHECK_FALSE(x.image_stereo.defined());
+  CHECK(same(x.sparse_depth, test_depth(6, 8, 1, 0.2)));
+  CHECK(same(x.validity, validity_from_depth(x.sparse_depth)));
+  CHECK(same(x.ground_truth, test_depth(6, 8, 1001, 0.7)));
+  REQUIRE(x.teachers.shape() == Shape{2, 6, 8});
+  Tensor t1 = test_depth(6, 8, 2002, 1.0);  // sample 1, teacher m = 1: seed 1 + 2000 + m
+  std::vector<double> tv = x.teachers.to_vector();
+  CHECK(std::vector<double>(tv.begin() + 48, tv.end()) == t1.to_vector());
+  CHECK(x.K[0] == 101.0);
+  CHECK(x.K[2] == 4.25);
+  CHECK(x.K[5] == 2.5);
+  CHECK(x.focal_baseline[0] == 101.0);
+  CHECK(x.has_pose);
+  CHECK(x.T_to_prev[3] == doctest::Approx(0.02));
+  CHECK(x.T_to_next[11] == doctest::Approx(-0.04));
+
+  DatasetConfig cv = tiny_config(s, false);
+  cv.load_validity_maps = true;
+  CHECK(same(Dataset(cv).load(2).validity, validity_from_depth(test_depth(6, 8, 2, 0.2))));
+  fs::remove_all(s.dir);
+}
+
+TEST_CASE("KITTI stereo: stream 1 uses the right camera as 0 and the left image as stereo partner") {
+  TinySet s = make_tiny_set("ds_kitti", 2, 5, 6, 1, true);
+  Dataset ds(tiny_config(s, true));
+  CHECK(ds.stereo());
+  Sample l = ds.load(1, 0), r = ds.load(1, 1);
+  CHECK(same(l.image, test_image(5, 6, 4)));
+  CHECK(same(l.image_stereo, test_image(5, 6, 3 * 101 + 1)));
+  CHECK(same(r.image, test_image(5, 6, 3 * 101 + 1)));
+  CHECK(same(r.image_stereo, test_image(5, 6, 4)));
+  CHECK(same(r.sparse_depth, test_depth(5, 6, 101, 0.2)));
+  CHECK(r.K[0] == 101.0);  // right intrinsics come from the K.txt list
+  CHECK(r.stream == 1);
+  fs::remove_all(s.dir);
+}
+
+TEST_CASE("dataset errors name the file and the list line") {
+  TinySet s = make_tiny_set("ds_errors", 3, 6, 8, 1, false);
+  namespace fs = std::filesystem;
+
+  SUBCASE("missing file") {
+    fs::remove(s.dir / "cam0/2_gt.png");
+    std::string e = error_of([&] { Dataset ds(tiny_config(s, false)); });
+    CHECK(e.find("cam0_ground_truth.txt:3") != std::string::npos);
+    CHECK(e.find("2_gt.png") != std::string::npos);
+    DatasetConfig c = tiny_config(s, false);
+    c.check_files_exist = false;
+    Dataset lazy(c);
+    e = error_of([&] { lazy.load(2); });
+    CHECK(e.find("cam0_ground_truth.txt:3") != std::string::npos);
+    CHECK(e.find("2_gt.png: file not found") != std::string::npos);
+  }
+  SUBCASE("unequal lists") {
+    write_path_list(s.left.teachers[0], {"cam0/0_teacher0.png", "cam0/1_teacher0.png"});
+    std::string e = error_of([&] { Dataset ds(tiny_config(s, false)); });
+    CHECK(e.find("cam0_teacher0.txt has 2 entries") != std::string::npos);
+    CHECK(e.find("cam0_image.txt has 3") != std::string::npos);
+    CHECK(e.find("cam0_image.txt:3") != std::string::npos);
+  }
+  SUBCASE("wrong size") {
+    write_depth((s.dir / "cam0/1_sparse.png").string(), test_depth(6, 9, 1, 0.2));
+    std::string e = error_of([&] { Dataset(tiny_config(s, false)).load(1); });
+    CHECK(e.find("cam0_sparse_depth.txt:2") != std::string::npos);
+    CHECK(e.find("1_sparse.png is 6x9") != std::string::npos);
+    CHECK(e.find("is 6x8") != std::string::npos);
+  }
+  SUBCASE("8-bit depth PNG") {
+    write_image((s.dir / "cam0/0_teacher0.png").string(), test_image(6, 8, 1));
+    std::string e = error_of([&] { Dataset(tiny_config(s, false)).load(0); });
+    CHECK(e.find("cam0_teacher0.txt:1") != std::string::npos);
+    CHECK(e.find("0_teacher0.png") != std::string::npos);
+    CHECK(e.find("expected a 16-bit single-channel PNG, got 8-bit") != std::string::npos);
+  }
+  SUBCASE("corrupt triplet") {
+    write_text(s.dir / "cam0/1_image.png", "garbage");
+    std::string e = error_of([&] { Dataset(tiny_config(s, false)).load(1); });
+    CHECK(e.find("cam0_image.txt:2") != std::string::npos);
+    CHECK(e.find("not a PNG") != std::string::npos);
+  }
+  SUBCASE("required list absent") {
+    DatasetConfig c = tiny_config(s, false);
+    c.stream0.intrinsics.clear();
+    CHECK(error_of([&] { Dataset ds(c); }) == "dataset stream 0: no intrinsics list given");
+  }
+  fs::remove_all(s.dir);
+}

@@ -1,0 +1,58 @@
+#pragma once
+// A dataset is a set of index-aligned path lists in the reference layout (reference-spec §6).
+// VOID: one stream (image triplets, sparse depth, ground truth, K.npy lists, teacher lists).
+// KITTI: two streams (left = 0, right = 1), each with its own lists; the stereo partner of a sample
+// is the other stream's I_t. Validation/test lists hold single frames (triplets = false).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "train/data/path_list.h"
+#include "train/data/sample.h"
+
+namespace mondi::data {
+
+struct StreamLists {  // list files of one camera; empty = not given
+  std::string image, sparse_depth, validity_map, ground_truth, intrinsics, focal_length_baseline, pose;
+  std::vector<std::string> teachers;  // one list per teacher, in ensemble order
+};
+
+struct DatasetConfig {
+  StreamLists stream0;                 // VOID, or KITTI left (image_02)
+  std::optional<StreamLists> stream1;  // KITTI right (image_03): enables stereo and the L/R swap
+  std::string root;                    // relative paths in the lists resolve against this ("" = cwd)
+  bool triplets = true;                // image lists hold [t-δ | t | t+δ]; false for single frames
+  bool load_validity_maps = false;     // reference: v = 1[z > 0]; true reads the validity-map list
+  bool check_files_exist = true;       // stat every listed file up front (errors name list and line)
+};
+
+class Dataset {
+ public:
+  // Reads and cross-checks all lists: required image, sparse depth and intrinsics lists, equal
+  // lengths, the same teacher count in both streams. Throws std::runtime_error naming the list file.
+  explicit Dataset(DatasetConfig config);
+
+  int64_t size() const { return n_; }
+  bool stereo() const { return streams_.size() == 2; }
+  int n_teachers() const { return int(streams_[0].teachers.size()); }
+  bool has_ground_truth() const { return !streams_[0].ground_truth.empty(); }
+  bool has_pose() const { return !streams_[0].pose.empty(); }
+  const DatasetConfig& config() const { return config_; }
+
+  // Decodes sample i with camera `stream` as "0" (stream 1 needs a stereo dataset). Thread-safe.
+  // Errors name the file and its list line; sizes of all maps must match I_t.
+  Sample load(int64_t i, int stream = 0) const;
+
+ private:
+  struct Lists {
+    PathList image, sparse_depth, validity_map, ground_truth, intrinsics, focal_length_baseline, pose;
+    std::vector<PathList> teachers;
+  };
+  Lists read_stream(const StreamLists& s, const char* name);
+  DatasetConfig config_;
+  std::vector<Lists> streams_;
+  int64_t n_ = 0;
+};
+
+}  // namespace mondi::data
