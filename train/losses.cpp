@@ -38,12 +38,14 @@ Var distillation_loss(const Var& depth, const Tensor& target, const Tensor& weig
   if (norm == DistillNorm::AllPixels) return mean(we);
   // Σ w per image; an image whose weights are all zero contributes 0 (its numerator is 0 too).
   const int64_t N = weight.dim(0), HW = weight.numel() / N;
-  Tensor den = Tensor::empty({N, 1, 1, 1});
+  const Tensor w64 = weight.to(DType::F64);
+  Tensor den = Tensor::empty({N, 1, 1, 1}, DType::F64);
   for (int64_t n = 0; n < N; ++n) {
     double s = 0;
-    for (int64_t p = 0; p < HW; ++p) s += weight.data<float>()[n * HW + p];
-    den.data<float>()[n] = float(s > 0 ? s : 1.0);
+    for (int64_t p = 0; p < HW; ++p) s += w64.data<double>()[n * HW + p];
+    den.data<double>()[n] = s > 0 ? s : 1.0;
   }
+  den = den.to(depth.dtype());
   return mean(div(per_image_sum(we), constant(den)));
 }
 
