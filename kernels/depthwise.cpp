@@ -3,6 +3,8 @@
 
 #include <xsimd/xsimd.hpp>
 
+#include "kernels/simd_fma.h"
+
 #include <algorithm>
 #include <stdexcept>
 #include <vector>
@@ -47,7 +49,7 @@ void depthwise_forward(const ConvGeom& g, const float* x, const float* w, float*
             const float* xp = x + ((long(n) * g.H + iy) * g.W + ix) * C + c;
             const float* wp = w + long(ky * g.KW + kx) * C + c;
             if (vec)
-              acc = xsimd::fma(vfloat::load_unaligned(xp), vfloat::load_unaligned(wp), acc);
+              acc = fmadd(vfloat::load_unaligned(xp), vfloat::load_unaligned(wp), acc);
             else
               for (int j = 0; j < C - c; ++j) sacc[j] += xp[j] * wp[j];
           }
@@ -83,7 +85,7 @@ void depthwise_backward_data(const ConvGeom& g, const float* dy, const float* w,
             const float* dp = dy + ((long(n) * Ho + ny / s) * Wo + nx / s) * C + c;
             const float* wp = w + long(ky * g.KW + kx) * C + c;
             if (vec)
-              acc = xsimd::fma(vfloat::load_unaligned(dp), vfloat::load_unaligned(wp), acc);
+              acc = fmadd(vfloat::load_unaligned(dp), vfloat::load_unaligned(wp), acc);
             else
               for (int j = 0; j < C - c; ++j) sacc[j] += dp[j] * wp[j];
           }
@@ -126,7 +128,7 @@ void depthwise_backward_weights(const ConvGeom& g, const float* x, const float* 
             const float* xp = x + ((long(n) * g.H + iy) * g.W + ix) * C + c;
             const int t = ky * g.KW + kx;
             if (cw == L)
-              acc[t] = xsimd::fma(vfloat::load_unaligned(xp), d, acc[t]);
+              acc[t] = fmadd(vfloat::load_unaligned(xp), d, acc[t]);
             else
               for (int j = 0; j < cw; ++j) sacc[t * L + j] += xp[j] * dp[j];
           }

@@ -10,6 +10,8 @@
 // The same source compiles to AVX-512 (32 registers, L = 16), AVX2 (16 registers, L = 8) or SSE.
 #include <xsimd/xsimd.hpp>
 
+#include "kernels/simd_fma.h"
+
 #include <vector>
 
 namespace mondi::kernels::detail {
@@ -94,7 +96,7 @@ void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, f
       for (int m = 0; m < MR; ++m) {
         vfloat av(ap[m][k]);
 #pragma GCC unroll 3
-        for (int v = 0; v < NV; ++v) acc[m][v] = xsimd::fma(av, bv[v], acc[m][v]);
+        for (int v = 0; v < NV; ++v) acc[m][v] = fmadd(av, bv[v], acc[m][v]);
       }
       b += NR;
     }
@@ -119,7 +121,7 @@ void ukr_packed(int K, const float* a, const float* b, float* const* c, int mrow
     for (int m = 0; m < MR; ++m) {
       vfloat av(a[m]);
 #pragma GCC unroll 3
-      for (int v = 0; v < NV; ++v) acc[m][v] = xsimd::fma(av, bv[v], acc[m][v]);
+      for (int v = 0; v < NV; ++v) acc[m][v] = fmadd(av, bv[v], acc[m][v]);
     }
     a += MR;
     b += NR;
