@@ -58,6 +58,7 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
     opt_pose_ = std::make_unique<Adam>(pose_->params(), AdamConfig{0.9, 0.999, 1e-8, cfg_.weight_decay_pose});
   }
   wins_.assign(train_ds_->n_teachers(), 0);
+  depth_bin_wins_.assign(size_t(kDepthBins) * train_ds_->n_teachers(), 0);
   if (!cfg_.depth_model_restore_path.empty()) load_checkpoint(cfg_.depth_model_restore_path, true);
   if (!cfg_.resume_path.empty()) load_checkpoint(cfg_.resume_path);
 }
@@ -139,6 +140,16 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
     total_wins += ens.wins[i];
   }
   for (auto w : ens.wins) st.win_fraction.push_back(total_wins ? double(w) / double(total_wins) : 0.0);
+  if (!ens.warmup && !ens.wins.empty()) {
+    const float* dbar = ens.distilled.data<float>();
+    const double bin_width = cfg_.depth_net.max_depth / kDepthBins;
+    const int M = int(ens.wins.size());
+    for (size_t p = 0; p < ens.winner.size(); ++p) {
+      if (ens.winner[p] < 0 || dbar[p] <= 0) continue;
+      const int bin = std::min(kDepthBins - 1, int(dbar[p] / bin_width));
+      ++depth_bin_wins_[size_t(bin) * M + ens.winner[p]];
+    }
+  }
   st.warmup = ens.warmup;
   if (cfg_.n_summary > 0 && (step_ + 1) % cfg_.n_summary == 0) write_summary(b, depth, ens);
   return st;
@@ -220,6 +231,24 @@ void Trainer::write_summary(const data::Batch& b, const Var& depth, const Ensemb
   }
 }
 
+void Trainer::write_selection_stats() const {
+  const int M = int(wins_.size());
+  if (M == 0) return;
+  const std::string path = (fs::path(cfg_.checkpoint_path) / "selection_stats.csv").string();
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + path);
+  std::fprintf(f, "depth_min_m,depth_max_m");
+  for (int i = 0; i < M; ++i) std::fprintf(f, ",teacher%d", i);
+  std::fprintf(f, "\n");
+  const double w = cfg_.depth_net.max_depth / kDepthBins;
+  for (int b = 0; b < kDepthBins; ++b) {
+    std::fprintf(f, "%.3f,%.3f", b * w, (b + 1) * w);
+    for (int i = 0; i < M; ++i) std::fprintf(f, ",%lld", (long long)depth_bin_wins_[size_t(b) * M + i]);
+    std::fprintf(f, "\n");
+  }
+  std::fclose(f);
+}
+
 ValidationResult Trainer::validate() {
   ValidationResult r;
   r.step = step_;
@@ -259,6 +288,7 @@ std::optional<ValidationResult> Trainer::run() {
   auto checkpoint_and_validate = [&](bool final) {
     save_checkpoint((fs::path(cfg_.checkpoint_path) / ("checkpoint-" + std::to_string(step_) + ".mondi")).string());
     save_checkpoint((fs::path(cfg_.checkpoint_path) / "last.mondi").string());
+    write_selection_stats();
     if (val_ds_ && (step_ >= cfg_.validation_start_step || final)) {
       ValidationResult v = validate();
       last_val = v;

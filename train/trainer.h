@@ -102,6 +102,10 @@ class Trainer {
   std::unique_ptr<Adam> opt_depth_, opt_pose_;
   int64_t step_ = 0;
   std::vector<int64_t> wins_;  // selection statistics since the last checkpoint
+  // Pixels won per (distilled-depth bin, teacher) over the whole run (the paper's Fig. 3).
+  static constexpr int kDepthBins = 16;
+  std::vector<int64_t> depth_bin_wins_;
+  void write_selection_stats() const;
   std::optional<eval::DepthMetrics> best_;
   FILE* csv_ = nullptr;
 };

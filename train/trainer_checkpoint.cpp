@@ -26,6 +26,11 @@ void Trainer::save_checkpoint(const std::string& path) const {
     c.add("adam_pose.m", opt_pose_->m());
     c.add("adam_pose.v", opt_pose_->v());
   }
+  if (!depth_bin_wins_.empty()) {
+    Tensor w = Tensor::empty({int64_t(depth_bin_wins_.size())}, DType::F64);
+    for (size_t i = 0; i < depth_bin_wins_.size(); ++i) w.data<double>()[i] = double(depth_bin_wins_[i]);
+    c.add("stats.depth_bin_wins", w);
+  }
   if (best_) {
     c.meta["best.mae"] = std::to_string(best_->mae);
     c.meta["best.rmse"] = std::to_string(best_->rmse);
@@ -55,6 +60,9 @@ void Trainer::load_checkpoint(const std::string& path, bool weights_only) {
     opt_pose_->v().copy_from(c.get("adam_pose.v"));
     opt_pose_->set_steps(std::stoll(c.meta_or("adam_pose.steps", "0")));
   }
+  if (c.has("stats.depth_bin_wins") && c.get("stats.depth_bin_wins").numel() == int64_t(depth_bin_wins_.size()))
+    for (size_t i = 0; i < depth_bin_wins_.size(); ++i)
+      depth_bin_wins_[i] = int64_t(c.get("stats.depth_bin_wins").data<double>()[i]);
   if (c.meta.count("best.mae")) {
     eval::DepthMetrics m;
     m.mae = std::stod(c.meta.at("best.mae"));
