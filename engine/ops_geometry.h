@@ -25,4 +25,19 @@ Var grid_sample(const Var& image, const Var& coords, kernels::Padding padding = 
 // gradient to z.
 Var backproject(const Var& z, const Tensor& K);
 
+// --- additions by helper "geometry" (no autograd: constants of the graph) ---
+
+// Validity of sampling coordinates [N][Ho][Wo][2] for an H×W source: 1 where 0 ≤ x ≤ W−1 and
+// 0 ≤ y ≤ H−1, else 0; [N][Ho][Wo][1], dtype of coords.
+Tensor sample_validity(const Tensor& coords, int H, int W);
+
+// Camera-coordinate map X = K⁻¹[u v 1]ᵀ [N][h][w][3] (integer pixel grid, true per-sample inverse).
+Tensor camera_coords(const Tensor& K, int N, int h, int w);
+
+// K [N][3][3] scaled for feature level `level` of size h_l×w_l cut from an H×W input (h_1×w_1 = level 1):
+// (w_l/W, h_l/H) by default; reference_bug = true reproduces the reference (levels ≥ 1 all use the
+// level-1 scale, spec §1.5).
+Tensor intrinsics_for_level(const Tensor& K, int level, int H, int W, int h_l, int w_l, int h_1, int w_1,
+                            bool reference_bug = false);
+
 }  // namespace mondi
