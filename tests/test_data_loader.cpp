@@ -1,0 +1,169 @@
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "data_fixture.h"
+#include "train/data/batch_loader.h"
+
+using namespace mondi;
+using namespace mondi::data;
+using namespace mondi::data::testing;
+
+namespace {
+
+bool same(const Tensor& a, const Tensor& b) {
+  if (a.defined() != b.defined()) return false;
+  return !a.defined() || (a.shape() == b.shape() && a.to_vector() == b.to_vector());
+}
+
+bool same_batch(const Batch& a, const Batch& b) {
+  bool ok = a.indices == b.indices && a.streams == b.streams && a.epoch == b.epoch && a.batch_index == b.batch_index;
+  ok = ok && same(a.image, b.image) && same(a.image_prev, b.image_prev) && same(a.image_next, b.image_next);
+  ok = ok && same(a.image_stereo, b.image_stereo) && same(a.sparse_depth, b.sparse_depth);
+  ok = ok && same(a.validity, b.validity) && same(a.ground_truth, b.ground_truth) && same(a.K, b.K);
+  ok = ok && a.teachers.size() == b.teachers.size();
+  for (std::size_t m = 0; ok && m < a.teachers.size(); ++m) ok = same(a.teachers[m], b.teachers[m]);
+  return ok;
+}
+
+std::vector<Batch> run_epoch(BatchLoader& loader, int epoch, double p_aug = 1.0, int64_t first = 0) {
+  std::vector<Batch> out;
+  loader.start_epoch(epoch, p_aug, first);
+  Batch b;
+  while (loader.next(b)) out.push_back(b);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("epoch order: a permutation, a pure function of (seed, epoch)") {
+  auto a = epoch_order(3, 1, 50), b = epoch_order(3, 1, 50), c = epoch_order(3, 2, 50), d = epoch_order(4, 1, 50);
+  CHECK(a == b);
+  CHECK(a != c);
+  CHECK(a != d);
+  auto sorted = a;
+  std::sort(sorted.begin(), sorted.end());
+  for (int64_t i = 0; i < 50; ++i) CHECK(sorted[std::size_t(i)] == i);
+  CHECK(epoch_order(3, 1, 5, false) == std::vector<int64_t>{0, 1, 2, 3, 4});
+}
+
+TEST_CASE("batches: shapes, last partial batch kept, /255 images, deterministic with and without the thread") {
+  TinySet s = make_tiny_set("loader", 7, 12, 14, 2, true);
+  Dataset ds(tiny_config(s, true));
+  AugmentConfig cfg = AugmentConfig::kitti_reference();
+  cfg.crop_height = 8, cfg.crop_width = 10;
+  Augmenter aug(cfg, 11);
+  LoaderConfig lc;
+  lc.batch_size = 3;
+  lc.seed = 21;
+  lc.background = true;
+  BatchLoader bg(ds, &aug, lc);
+  CHECK(bg.batches_per_epoch() == 3);
+  auto e1 = run_epoch(bg, 1);
+  REQUIRE(e1.size() == 3);
+  CHECK(e1[0].size() == 3);
+  CHECK(e1[2].size() == 1);
+  const Batch& b0 = e1[0];
+  CHECK(b0.image.shape() == Shape{3, 8, 10, 3});
+  CHECK(b0.image_prev.shape() == Shape{3, 8, 10, 3});
+  CHECK(b0.image_stereo.shape() == Shape{3, 8, 10, 3});
+  CHECK(b0.sparse_depth.shape() == Shape{3, 8, 10, 1});
+  CHECK(b0.ground_truth.shape() == Shape{3, 8, 10, 1});
+  REQUIRE(b0.teachers.size() == 2);
+  CHECK(b0.teachers[1].shape() == Shape{3, 8, 10, 1});
+  CHECK(b0.K.shape() == Shape{3, 3, 3});
+  CHECK(b0.focal_baseline.shape() == Shape{3, 2});
+  CHECK(b0.has_pose);
+  auto v = b0.image.to_vector();
+  CHECK(*std::max_element(v.begin(), v.end()) <= 1.0);
+  CHECK(*std::max_element(v.begin(), v.end()) > 0.9);
+  std::vector<int64_t> all;
+  for (auto& b : e1) all.insert(all.end(), b.indices.begin(), b.indices.end());
+  CHECK(all == epoch_order(21, 1, 7));
+  int swapped = 0;
+  for (auto& b : e1)
+    for (int st : b.streams) swapped += st;
+  CHECK(swapped > 0);  // with 7 samples at p = 0.5 (this seed swaps some)
+
+  // Same batches from a second loader, from the synchronous path and from make_batch.
+  BatchLoader bg2(ds, &aug, lc);
+  auto again = run_epoch(bg2, 1);
+  LoaderConfig sync = lc;
+  sync.background = false;
+  BatchLoader fg(ds, &aug, sync);
+  auto direct = run_epoch(fg, 1);
+  REQUIRE(again.size() == 3);
+  REQUIRE(direct.size() == 3);
+  for (int k = 0; k < 3; ++k) {
+    CHECK(same_batch(e1[std::size_t(k)], again[std::size_t(k)]));
+    CHECK(same_batch(e1[std::size_t(k)], direct[std::size_t(k)]));
+    CHECK(same_batch(e1[std::size_t(k)], fg.make_batch(1, k, 1.0)));
+  }
+  // A slow consumer gets the same data.
+  bg2.start_epoch(1);
+  Batch slow;
+  for (int k = 0; k < 3; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    REQUIRE(bg2.next(slow));
+    CHECK(same_batch(slow, e1[std::size_t(k)]));
+  }
+  CHECK_FALSE(bg2.next(slow));
+  // Another epoch reshuffles; resuming at batch 1 reproduces the tail.
+  auto e2 = run_epoch(bg, 2);
+  CHECK(e2[0].indices != e1[0].indices);
+  auto tail = run_epoch(bg, 2, 1.0, 1);
+  REQUIRE(tail.size() == 2);
+  CHECK(same_batch(tail[0], e2[1]));
+  CHECK(same_batch(tail[1], e2[2]));
+  std::filesystem::remove_all(s.dir);
+}
+
+TEST_CASE("loader thread errors are rethrown in the consumer; shutdown mid-epoch is clean") {
+  TinySet s = make_tiny_set("loader_err", 6, 6, 7, 0, false);
+  DatasetConfig dc = tiny_config(s, false);
+  dc.check_files_exist = false;
+  Dataset ds(dc);
+  LoaderConfig lc;
+  lc.batch_size = 2;
+  lc.shuffle = false;
+  {
+    BatchLoader early(ds, nullptr, lc);  // destroyed while the thread is blocked on a full queue
+    early.start_epoch(1);
+    Batch b;
+    REQUIRE(early.next(b));
+    CHECK(b.indices == std::vector<int64_t>{0, 1});
+    CHECK_FALSE(b.image_stereo.defined());
+    CHECK(b.teachers.empty());
+  }
+  std::filesystem::remove(s.dir / "cam0/3_sparse.png");
+  BatchLoader loader(ds, nullptr, lc);
+  loader.start_epoch(1);
+  Batch b;
+  REQUIRE(loader.next(b));
+  std::string e = error_of([&] { loader.next(b); });
+  CHECK(e.find("cam0_sparse_depth.txt:4") != std::string::npos);
+  CHECK(e.find("3_sparse.png: file not found") != std::string::npos);
+  CHECK_FALSE(loader.next(b));
+  CHECK_THROWS_AS(BatchLoader(ds, nullptr, lc).next(b), std::logic_error);
+
+  AugmentConfig swap = AugmentConfig::none();
+  swap.random_swap = true;
+  Augmenter aug(swap, 1);
+  CHECK_THROWS_WITH_AS(BatchLoader(ds, &aug, lc), "batch loader: the left/right swap augmentation needs a stereo dataset",
+                       std::invalid_argument);
+  std::filesystem::remove_all(s.dir);
+}
+
+TEST_CASE("collate rejects samples of different sizes, naming them") {
+  TinySet s = make_tiny_set("collate", 2, 6, 7, 0, false);
+  Dataset ds(tiny_config(s, false));
+  Sample a = ds.load(0), b = ds.load(1);
+  b.image = Tensor::zeros({5, 7, 3});
+  std::string e = error_of([&] { collate({a, b}); });
+  CHECK(e.find("is 5x7 but") != std::string::npos);
+  CHECK(e.find("0_image.png is 6x7") != std::string::npos);
+  std::filesystem::remove_all(s.dir);
+}

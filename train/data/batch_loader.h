@@ -1,0 +1,93 @@
+#pragma once
+// Batches for training and validation. Per epoch the sample order is a seeded Fisher–Yates
+// permutation, a pure function of (seed, epoch); the last partial batch is kept (reference-spec §5.1).
+// Each sample is loaded (camera chosen by the augmenter's swap draw), augmented (keyed by epoch and
+// sample index) and collated. A background thread can prepare the next batches while the caller
+// computes; a bounded queue holds at most `prefetch` finished batches. Because every batch is a pure
+// function of (seed, epoch, batch index), the output is identical with or without the thread and
+// regardless of timing. An error in the loader thread is rethrown by next().
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "train/data/augment.h"
+#include "train/data/dataset.h"
+
+namespace mondi::data {
+
+struct Batch {
+  int epoch = 0;
+  int64_t batch_index = 0;
+  std::vector<int64_t> indices;  // dataset indices of the samples, in batch order
+  std::vector<int> streams;      // camera used as "0" per sample
+  Tensor image, image_prev, image_next, image_stereo;  // [N][H][W][3] in [0, 1] (/255); prev/next/stereo may be undefined
+  Tensor sparse_depth, validity, ground_truth;          // [N][H][W][1]; ground_truth may be undefined
+  std::vector<Tensor> teachers;                         // M tensors [N][H][W][1], ensemble order
+  Tensor K;                                             // [N][3][3] float32 (cropped intrinsics)
+  std::vector<Mat3> K64;                                // the same in double
+  Tensor focal_baseline;                                // [N][2] float32 [f, B]
+  bool has_pose = false;
+  Tensor T_to_prev, T_to_next;                          // [N][4][4] float32 when has_pose
+  std::vector<AugmentDraws> draws;                      // per sample (all false without an augmenter)
+  int64_t size() const { return int64_t(indices.size()); }
+};
+
+// Stacks samples of equal size (throws naming the offending image otherwise); images are divided by 255.
+Batch collate(const std::vector<Sample>& samples);
+
+// The permutation of 0..n-1 used for `epoch` (identity when shuffle is off).
+std::vector<int64_t> epoch_order(uint64_t seed, int epoch, int64_t n, bool shuffle = true);
+
+struct LoaderConfig {
+  int batch_size = 8;
+  bool shuffle = true;
+  uint64_t seed = 0;
+  bool background = true;  // decode + augment in a loader thread
+  int prefetch = 2;        // finished batches the queue may hold
+};
+
+class BatchLoader {
+ public:
+  // `dataset` must outlive the loader; `augmenter` may be null (no augmentation, stream 0).
+  BatchLoader(const Dataset& dataset, const Augmenter* augmenter, LoaderConfig config);
+  ~BatchLoader();
+  BatchLoader(const BatchLoader&) = delete;
+  BatchLoader& operator=(const BatchLoader&) = delete;
+
+  int64_t batches_per_epoch() const;
+  // Begins `epoch` (any integer; the reference counts from 1) at batch `first_batch` (for resuming),
+  // with augmentation gate probability p_aug. Stops any epoch still in flight.
+  void start_epoch(int epoch, double p_aug = 1.0, int64_t first_batch = 0);
+  // The next batch of the current epoch; false when the epoch is exhausted. Rethrows loader errors.
+  bool next(Batch& out);
+  // Batch b of `epoch`, computed synchronously on the calling thread.
+  Batch make_batch(int epoch, int64_t b, double p_aug) const;
+
+ private:
+  Batch make_batch(const std::vector<int64_t>& order, int epoch, int64_t b, double p_aug) const;
+  void stop();
+  void produce(int epoch, double p_aug, int64_t first, int64_t last);
+  const Dataset& ds_;
+  std::optional<Augmenter> aug_;
+  LoaderConfig cfg_;
+
+  bool started_ = false;
+  int epoch_ = 0;
+  double p_aug_ = 1.0;
+  std::vector<int64_t> order_;
+  int64_t next_batch_ = 0;  // synchronous mode: next batch to make; background: batches consumed
+
+  std::thread worker_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Batch> queue_;
+  std::exception_ptr error_;
+  bool stop_ = false, done_ = false;
+};
+
+}  // namespace mondi::data
