@@ -29,6 +29,7 @@ constexpr long kMinChunk = 1024;     // backward_weights: minimum pixels per red
 constexpr int kMaxChunks = 64;       // ... and at most this many chunks
 constexpr long kPartialBudget = 1L << 23;  // floats of partial sums allowed for the chunks
 constexpr int kKBlock = 256;         // backward_weights: pixels packed per micro-kernel call
+constexpr int kPackGroup = 4;        // backward_weights: row blocks of kPackRows per work item
 
 bool is_pointwise(const ConvGeom& g) {
   return g.KH == 1 && g.KW == 1 && g.stride == 1 && g.pad == 0 && g.groups == 1;
@@ -230,7 +231,6 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
   const long CH = (P + nc - 1) / nc;
   nc = (P + CH - 1) / CH;
   const std::vector<Panel> panels = make_panels(cog);
-  const int np = int(panels.size());
   float* part = thread_scratch(6).get(size_t(nc * wg));
   const bool par = g.macs() > 2e5;
 
@@ -238,15 +238,18 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
   // (groups == 1) or one tap (groups > 1). A run starts at tap (ky, kx), channel ci.
   struct Run { int ky, kx, ci, count, dst; };
 
+  const int nmb = (Mw + kPackRows - 1) / kPackRows;
+  const int ngrp = (nmb + kPackGroup - 1) / kPackGroup;
+  long btot = 0;
+  for (const Panel& pn : panels) btot += long(kKBlock) * pn.nr();
   for (int gi = 0; gi < g.groups; ++gi) {
 #pragma omp parallel for schedule(dynamic, 1) if (par)
-    for (long it = 0; it < nc * np; ++it) {
-      const long ch = it / np;
-      const Panel& pn = panels[it % np];
-      const int mr = pn.mr(), nr = pn.nr();
-      float* bp = thread_scratch(2).get(size_t(kKBlock) * nr);
-      float* ap = thread_scratch(3).get(size_t(kKBlock) * mr);
-      auto& base = tl_vec<std::vector<long>>(0);   // per pixel of the block: offset of (n, iy0, ix0)
+    for (long it = 0; it < nc * ngrp; ++it) {
+      const long ch = it / ngrp;
+      const int mb0 = int(it % ngrp) * kPackGroup, mb1 = std::min(nmb, mb0 + kPackGroup);
+      float* bp = thread_scratch(2).get(size_t(btot));
+      float* ap = thread_scratch(3).get(size_t(kKBlock) * kPackRows);
+      auto& base = tl_vec<std::vector<long>>(0);  // per pixel of the block: offset of its image
       auto& iy0 = tl_vec<std::vector<int>>(2);
       auto& ix0 = tl_vec<std::vector<int>>(3);
       base.resize(kKBlock);
@@ -256,31 +259,37 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
       const long pend = std::min(P, (ch + 1) * CH);
       for (long k0 = ch * CH; k0 < pend; k0 += kKBlock) {
         const int kc = int(std::min<long>(kKBlock, pend - k0));
+        int ox = int(k0 % Wo), oy = int(k0 / Wo % Ho), n = int(k0 / (long(Wo) * Ho));
         for (int k = 0; k < kc; ++k) {
-          const long pix = k0 + k;
-          const int ox = int(pix % Wo), oy = int(pix / Wo % Ho), n = int(pix / (long(Wo) * Ho));
           iy0[k] = oy * s - pd;
           ix0[k] = ox * s - pd;
           base[k] = (long(n) * g.H * g.W) * g.Cin + gi * cig;
-          const float* src = dy + pix * g.Cout + gi * cog + pn.n0;
-          float* d = bp + long(k) * nr;
-          int j = 0;
-          for (; j < pn.ncols; ++j) d[j] = src[j];
-          for (; j < nr; ++j) d[j] = 0.f;
+          if (++ox == Wo) {
+            ox = 0;
+            if (++oy == Ho) oy = 0, ++n;
+          }
+          const float* src = dy + (k0 + k) * g.Cout + gi * cog;
+          float* d = bp;
+          for (const Panel& pn : panels) {
+            float* dd = d + long(k) * pn.nr();
+            copy_floats(dd, src + pn.n0, pn.ncols);
+            for (int j = pn.ncols; j < pn.nr(); ++j) dd[j] = 0.f;
+            d += long(kKBlock) * pn.nr();
+          }
         }
-        for (int m0 = 0; m0 < Mw; m0 += mr) {
-          const int mrows = std::min(mr, Mw - m0);
+        for (int mb = mb0; mb < mb1; ++mb) {
+          const int m0 = mb * kPackRows, mrows = std::min(kPackRows, Mw - m0);
           runs.clear();
           for (int m = 0; m < mrows;) {
             const int r = m0 + m, tap = r / cig, ci = r % cig;
             const int ky = tap / g.KW, kx = tap % g.KW;
-            int cnt = g.groups == 1 ? std::min(mrows - m, (g.KW - kx) * cig - ci) : std::min(mrows - m, cig - ci);
+            const int cnt = std::min(mrows - m, g.groups == 1 ? (g.KW - kx) * cig - ci : cig - ci);
             runs.push_back({ky, kx, ci, cnt, m});
             m += cnt;
           }
           for (int k = 0; k < kc; ++k) {
-            float* d = ap + long(k) * mr;
-            for (int m = mrows; m < mr; ++m) d[m] = 0.f;
+            float* d = ap + long(k) * kPackRows;
+            for (int m = mrows; m < kPackRows; ++m) d[m] = 0.f;
             for (const Run& u : runs) {
               const int iy = iy0[k] + u.ky;
               float* dd = d + u.dst;
@@ -291,7 +300,7 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
               const int ixa = ix0[k] + u.kx, ixb = ix0[k] + u.kx + (u.ci + u.count - 1) / cig;
               const float* src = x + base[k] + (long(iy) * g.W + ixa) * g.Cin + u.ci;
               if (ixa >= 0 && ixb < g.W) {
-                for (int j = 0; j < u.count; ++j) dd[j] = src[j];
+                copy_floats(dd, src, u.count);
               } else {
                 for (int j = 0; j < u.count; ++j) {
                   const int ix = ixa + (u.ci + j) / cig;
@@ -300,19 +309,35 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
               }
             }
           }
-          float* c[kMaxMR];
-          for (int m = 0; m < mrows; ++m) c[m] = part + ch * wg + long(m0 + m) * cog + pn.n0;
-          run_packed(pn, kc, ap, bp, c, mrows, k0 != ch * CH);
+          const float* b = bp;
+          for (const Panel& pn : panels) {
+            const int mr = pn.mr();
+            for (int t = 0; t < mrows; t += mr) {
+              const int tr = std::min(mr, mrows - t);
+              float* c[kMaxMR];
+              for (int m = 0; m < tr; ++m) c[m] = part + ch * wg + long(m0 + t + m) * cog + pn.n0;
+              run_packed(pn, kc, ap + t, kPackRows, b, c, tr, k0 != ch * CH);
+            }
+            b += long(kKBlock) * pn.nr();
+          }
         }
       }
     }
+    // dw += part[0] + part[1] + ... in chunk order, element by element (contiguous streams).
+    constexpr int kRows = 16;
 #pragma omp parallel for schedule(static) if (par)
-    for (int m = 0; m < Mw; ++m) {
-      float* d = dw + long(m) * g.Cout + gi * cog;
-      for (int co = 0; co < cog; ++co) {
-        float t = part[long(m) * cog + co];
-        for (long ch = 1; ch < nc; ++ch) t += part[ch * wg + long(m) * cog + co];
-        d[co] += t;
+    for (int m0 = 0; m0 < Mw; m0 += kRows) {
+      const int m1 = std::min(Mw, m0 + kRows);
+      float* acc = part + long(m0) * cog;
+      const long cnt = long(m1 - m0) * cog;
+      for (long ch = 1; ch < nc; ++ch) {
+        const float* q = part + ch * wg + long(m0) * cog;
+        for (long i = 0; i < cnt; ++i) acc[i] += q[i];
+      }
+      for (int m = m0; m < m1; ++m) {
+        float* d = dw + long(m) * g.Cout + gi * cog;
+        const float* a = part + long(m) * cog;
+        for (int co = 0; co < cog; ++co) d[co] += a[co];
       }
     }
   }

@@ -75,7 +75,7 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
             for (int m = 0; m < mr; ++m) d[m] = m < mrows ? a[m][k * acs] : 0.f;
           }
         }
-        run_packed(pn, K, apack, bpack + off[it % np], c, mrows, accumulate);
+        run_packed(pn, K, apack, mr, bpack + off[it % np], c, mrows, accumulate);
       }
     }
   }

@@ -104,9 +104,10 @@ void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, f
   store_tile<MR, NV>(acc, c, mrows, ncols, accumulate);
 }
 
-// A from a packed panel [K][MR].
+// A from a packed panel: row m of step k at a[k·astride + m] (astride ≥ MR).
 template <int MR, int NV>
-void ukr_packed(int K, const float* a, const float* b, float* const* c, int mrows, int ncols, bool accumulate) {
+void ukr_packed(int K, const float* a, int astride, const float* b, float* const* c, int mrows, int ncols,
+                bool accumulate) {
   constexpr int NR = NV * L;
   vfloat acc[MR][NV];
 #pragma GCC unroll 16
@@ -123,7 +124,7 @@ void ukr_packed(int K, const float* a, const float* b, float* const* c, int mrow
 #pragma GCC unroll 3
       for (int v = 0; v < NV; ++v) acc[m][v] = fmadd(av, bv[v], acc[m][v]);
     }
-    a += MR;
+    a += astride;
     b += NR;
   }
   store_tile<MR, NV>(acc, c, mrows, ncols, accumulate);
@@ -138,13 +139,23 @@ inline void run_rows(const Panel& p, int nseg, const int* len, const float* cons
   }
 }
 
-inline void run_packed(const Panel& p, int K, const float* a, const float* b, float* const* c, int mrows,
-                       bool accumulate) {
+inline void run_packed(const Panel& p, int K, const float* a, int astride, const float* b, float* const* c,
+                       int mrows, bool accumulate) {
   switch (p.nv) {
-    case 1: ukr_packed<mr_for(1), 1>(K, a, b, c, mrows, p.ncols, accumulate); break;
-    case 2: ukr_packed<mr_for(2), 2>(K, a, b, c, mrows, p.ncols, accumulate); break;
-    default: ukr_packed<mr_for(3), 3>(K, a, b, c, mrows, p.ncols, accumulate); break;
+    case 1: ukr_packed<mr_for(1), 1>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    case 2: ukr_packed<mr_for(2), 2>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    default: ukr_packed<mr_for(3), 3>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
   }
+}
+
+// Rows packed together so that every panel's register tile can take a slice (a multiple of every MR).
+constexpr int kPackRows = kVecRegs == 32 ? 48 : 24;
+
+// dst[0, n) = src[0, n).
+inline void copy_floats(float* dst, const float* src, int n) {
+  int j = 0;
+  for (; j + L <= n; j += L) vfloat::load_unaligned(src + j).store_unaligned(dst + j);
+  for (; j < n; ++j) dst[j] = src[j];
 }
 
 // Packs columns [p.n0, p.n0 + p.ncols) of the K×N matrix B(k, n) = src[k·rs + n·cs] into dst [K][NR].
