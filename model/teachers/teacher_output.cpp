@@ -1,0 +1,83 @@
+#include "model/teachers/teacher_output.h"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include "engine/npy.h"
+#include "engine/png.h"
+
+namespace mondi::teachers {
+
+std::string TeacherMapReport::summary() const {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%lld px, %.1f%% valid, %.3f..%.3f m", (long long)n_pixels,
+                n_pixels ? 100.0 * double(n_valid) / double(n_pixels) : 0.0, min_depth, max_depth);
+  std::string s = buf;
+  if (n_nan || n_inf || n_negative)
+    s += ", masked " + std::to_string(n_nan) + " NaN, " + std::to_string(n_inf) + " inf, " +
+         std::to_string(n_negative) + " negative";
+  return s;
+}
+
+TeacherMapReport check_teacher_map(Tensor& map, int H, int W, const std::string& what, TeacherMapPolicy policy) {
+  if (!map.defined()) throw std::runtime_error(what + ": no teacher map");
+  if (map.rank() == 3 && (map.dim(0) == 1 || map.dim(2) == 1) && map.numel() == int64_t(H) * W) map = map.reshape({H, W});
+  if (map.rank() != 2 || map.dim(0) != H || map.dim(1) != W)
+    throw std::runtime_error(what + ": teacher map is " + shape_str(map.shape()) + ", expected " + std::to_string(H) +
+                             "x" + std::to_string(W) + " (the size of the sparse depth)");
+  if (map.dtype() != DType::F32) map = map.to(DType::F32);
+  TeacherMapReport r;
+  r.n_pixels = map.numel();
+  r.min_depth = std::numeric_limits<double>::infinity();
+  r.max_depth = 0;
+  float* d = map.data<float>();
+  for (int64_t i = 0; i < map.numel(); ++i) {
+    const float v = d[i];
+    bool bad = false;
+    if (std::isnan(v)) ++r.n_nan, bad = true;
+    else if (std::isinf(v)) ++r.n_inf, bad = true;
+    else if (v < 0.f) ++r.n_negative, bad = true;
+    if (bad) {
+      if (policy == TeacherMapPolicy::Reject)
+        throw std::runtime_error(what + ": teacher map has a " +
+                                 (std::isnan(v) ? std::string("NaN") : std::isinf(v) ? "infinite" : "negative") +
+                                 " value at pixel (" + std::to_string(i / W) + ", " + std::to_string(i % W) + ")");
+      d[i] = 0.f;
+      continue;
+    }
+    if (v > 0.f) {
+      ++r.n_valid;
+      r.min_depth = std::min(r.min_depth, double(v));
+      r.max_depth = std::max(r.max_depth, double(v));
+    }
+  }
+  if (r.n_valid == 0)
+    throw std::runtime_error(what + ": teacher map is all zero (no valid prediction" +
+                             std::string(r.n_nan || r.n_inf || r.n_negative ? " after masking NaN/inf/negative" : "") +
+                             ")");
+  return r;
+}
+
+Tensor load_teacher_map(const std::string& path, int H, int W, TeacherMapPolicy policy, TeacherMapReport* report) {
+  Tensor m;
+  auto ends = [&](const char* s) {
+    std::string e(s);
+    return path.size() >= e.size() && path.compare(path.size() - e.size(), e.size(), e) == 0;
+  };
+  if (ends(".npy")) m = load_npy(path, DType::F32);
+  else if (ends(".png")) {
+    if (!png_is_16bit(path))
+      throw std::runtime_error(path + ": teacher maps must be 16-bit single-channel PNGs (metres x 256)");
+    m = read_depth_png(path, 256.0);
+  } else
+    throw std::runtime_error(path + ": teacher maps must be .png (16-bit, metres x 256) or .npy (float, metres)");
+  TeacherMapReport r = check_teacher_map(m, H, W, path, policy);
+  if (report) *report = r;
+  return m;
+}
+
+void save_teacher_map(const std::string& path, const Tensor& depth_hw) { write_depth_png(path, depth_hw, 256.0); }
+
+}  // namespace mondi::teachers
