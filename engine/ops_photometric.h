@@ -1,25 +1,24 @@
 #pragma once
-// Photometric and depth-regularisation ops (autograd wrappers of kernels/ssim.h, kernels/photometric.h).
-// API declared by the lead for the trainer; implemented by helper "photometric" in
-// engine/ops_photometric.cpp (additions welcome, please keep these signatures).
+// Autograd ops for the photometric terms of spec §3.3–§3.5 (kernels/ssim.h, kernels/photometric.h).
+// float32 runs the fast kernels, float64 the reference kernels (gradient checks). Images are NHWC.
 #include "engine/autograd.h"
 #include "kernels/ssim.h"
 
 namespace mondi {
 
-// Structural residual map s [N][H][W][1] between x and y [N][H][W][C] (spec §3.3); gradients to both.
-Var ssim_residual(const Var& x, const Var& y,
-                  kernels::SsimScore score = kernels::SsimScore::ReferenceClampedSum);
+// Structural residual s [N][H][W][1] of images a, b [N][H][W][C] (3x3 box SSIM, reflection padding);
+// default score Σ_ch clamp((1 − SSIM)/2, 0, 1), or the paper's mean_ch (1 − SSIM). Gradients to both.
+Var ssim_residual(const Var& a, const Var& b, kernels::SsimScore mode = kernels::SsimScore::ReferenceClampedSum);
 
-// Colour residual c [N][H][W][1] = Σ_ch |a − b|; gradients to both.
+// Colour residual c [N][H][W][1] = Σ_ch |a − b|; gradients to both (sign(0) = 0).
 Var color_l1(const Var& a, const Var& b);
 
-// Edge-aware smoothness ℓ_sm (scalar [1]) of depth d [N][H][W][1] with image [N][H][W][C] and an
-// optional per-pixel weight (e.g. 1 − Q, [N][H][W][1]; undefined Tensor = 1); gradient to d only.
-Var smoothness_loss(const Var& depth, const Tensor& image, const Tensor& weight = Tensor());
+// ℓ_sm (shape [1]) of depth d [N][H][W][1]: edge weights from `image` [N][H][W][C] and the optional
+// per-pixel weight map `weight` [N][H][W][1] (1 − Q; undefined = 1). Gradient to d only.
+Var smoothness_loss(const Var& d, const Tensor& image, const Tensor& weight = Tensor());
 
-// Per-image normalised weighted L1 (spec §3.5/§3.6): (1/N) Σ_n Σ_p w|d − z| / Σ_p w  (scalar [1]);
-// gradient to d only (z and w constant).
-Var weighted_l1_loss(const Var& depth, const Tensor& target, const Tensor& weight);
+// ℓ_sz (shape [1]) = mean_n [Σ v|d − z| / Σ v] over d, z, v [N][H][W][1]; images with Σ v = 0 add 0.
+// Also the normalised distillation L1 of §3.6 with v = w(p). Gradient to d only.
+Var sparse_l1_loss(const Var& d, const Tensor& z, const Tensor& v);
 
 }  // namespace mondi

@@ -1,13 +1,14 @@
 #pragma once
-// Large-window pooling ops (autograd wrappers of kernels/pool.h). API declared by the lead; implemented
-// by helper "photometric" in engine/ops_pool.cpp (additions welcome, please keep these signatures).
+// Stride-1 s×s pooling ops with padding ⌊s/2⌋ for odd s of any size (kernels/pool.h), NHWC, the
+// sparse-to-dense module's pools (spec §1.3). Backward routes each output gradient to its source pixel:
+// the first (row-major) max / non-zero min of the window; empty min windows (output 0) route nothing.
+// float32 runs the fast van Herk/Gil-Werman kernel, float64 the reference.
 #include "engine/autograd.h"
 
 namespace mondi {
 
-// Stride-1 s×s max pooling (padding ignored) of x [N][H][W][C]; gradient to the arg-max.
-Var max_pool_same(const Var& x, int s);
-// Stride-1 s×s "smallest non-zero value in the window, 0 if none" (the S2D min pool, spec §1.3).
-Var min_nonzero_pool_same(const Var& x, int s);
+Var max_pool_stride1(const Var& x, int s);
+// Smallest non-zero value in the window, 0 if none (min_nonzero_pool(z, 3) is the 3×3 min-dilation).
+Var min_nonzero_pool(const Var& x, int s);
 
 }  // namespace mondi
