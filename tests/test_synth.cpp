@@ -272,8 +272,12 @@ TEST_CASE("synth writes the VOID layout: lists, triplets, 16-bit depth, validity
   o.n_points = {6, 12};
   o.samples_per_sequence = 2;
   o.progress = false;
+  o.preview = 1;
   write_synth_dataset(o);
   fs::path a = root / "a";
+  Image8 preview = read_png8((a / "preview/train_0000.png").string());
+  CHECK(preview.W == 120);
+  CHECK(preview.H == 30);
   for (const char* d : {"6", "12"}) {
     for (const char* what : {"image", "sparse_depth", "validity_map", "ground_truth", "intrinsics", "pose"})
       CHECK(lines(a / "training/void" / (std::string("void_train_") + what + "_" + d + ".txt")).size() == 3);

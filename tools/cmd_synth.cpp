@@ -38,6 +38,8 @@ int run(const std::vector<std::string>& args) {
   f.add_double("--lidar_density", "kitti: fraction of pixels with a LiDAR point", &lidar_density, 0.05);
   f.add_double("--max_depth", "kitti: depths beyond this are missing (metres)", &max_depth, 80.0);
   f.add_bool("--antialias", "extra sub-pixel rays at edges and fine texture", &o.antialias, true);
+  f.add_int("--preview", "write preview/<split>_<i>.png (image | depth | sparse) for the first N samples of each split",
+            &o.preview, 0);
   f.add_bool("--quiet", "no progress output", &quiet, false);
   if (!f.parse(args)) return f.exit_code();
   if (mode == "void") o.mode = SynthMode::Void;

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "engine/colormap.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "train/synth/sequence.h"
@@ -125,6 +126,33 @@ class Lists {
   std::map<fs::path, std::vector<std::string>> lists_;
 };
 
+// [image t | colour-mapped depth (near = red) | sparse points over the darkened image], side by side
+// (VOID) or stacked (KITTI).
+void write_preview(const fs::path& path, const Frame& f, const std::vector<float>& sparse, double max_depth, bool stacked) {
+  const int H = f.height, W = f.width;
+  Tensor depth = depth_tensor(f.depth, H, W), sp = depth_tensor(sparse, H, W);
+  Image8 dz = colorize(depth, 0.0, max_depth, &depth, true), sz = colorize(sp, 0.0, max_depth, &sp, true);
+  Image8 out;
+  out.C = 3;
+  out.W = stacked ? W : 3 * W;
+  out.H = stacked ? 3 * H : H;
+  out.px.assign(size_t(out.W) * out.H * 3, 0);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      size_t i = size_t(y) * W + x;
+      for (int panel = 0; panel < 3; ++panel) {
+        int ox = stacked ? x : x + panel * W, oy = stacked ? y + panel * H : y;
+        uint8_t* o = &out.px[(size_t(oy) * out.W + ox) * 3];
+        for (int c = 0; c < 3; ++c) {
+          if (panel == 0) o[c] = f.rgb[3 * i + c];
+          else if (panel == 1) o[c] = dz.px[3 * i + c];
+          else o[c] = sparse[i] > 0 ? sz.px[3 * i + c] : uint8_t(f.rgb[3 * i + c] / 3);
+        }
+      }
+    }
+  write_png8(ensure_parent(path).string(), out);
+}
+
 void write_void_sample(const SynthOptions& o, Split split, int i, int n, const fs::path& root, Lists& lists) {
   VoidSample s = make_void_sample(o, split, i);
   const bool train = split == Split::Train;
@@ -137,6 +165,9 @@ void write_void_sample(const SynthOptions& o, Split split, int i, int n, const f
   write_depth_png(ensure_parent(gt).string(), depth_tensor(s.frames[1].depth, H, W));
   fs::path pose = seq_dir / "pose" / (s.frame + ".txt");
   if (train) write_text(ensure_parent(pose), matrix_text(s.to_prev) + matrix_text(s.to_next));
+  if (i < o.preview)
+    write_preview(root / "preview" / (std::string(split_name(split)) + "_" + padded(i, 4) + ".png"), s.frames[1],
+                  s.sparse.back(), 8.0, false);
   const std::string sp = split == Split::Train ? "train" : (split == Split::Val ? "val" : "test");
   const fs::path list_dir = root / (train ? "training" : (split == Split::Val ? "validation" : "testing")) / "void";
   for (size_t d = 0; d < o.n_points.size(); ++d) {
@@ -170,6 +201,9 @@ void write_kitti_sample(const SynthOptions& o, Split split, int i, int n, const 
   };
   std::vector<Cam> cams = {{"left", "image_02", s.left, &s.sparse_left, &s.left_to_prev, &s.left_to_next}};
   if (train) cams.push_back({"right", "image_03", s.right, &s.sparse_right, &s.right_to_prev, &s.right_to_next});
+  if (i < o.preview)
+    write_preview(root / "preview" / (std::string(split_name(split)) + "_" + padded(i, 4) + ".png"), s.left[1],
+                  s.sparse_left, o.lidar.max_depth, true);
   for (const Cam& c : cams) {
     fs::path image = drive_dir / c.image_dir / (s.frame + ".png");
     fs::path sparse = drive_dir / "proj_depth/velodyne_raw" / c.image_dir / (s.frame + ".png");
@@ -239,7 +273,7 @@ std::string options_text(const SynthOptions& o, const fs::path& root) {
     s << "baseline " << o.baseline << "\nlidar_lines " << o.lidar.lines << "\nlidar_density " << o.lidar.density
       << "\nmax_depth " << o.lidar.max_depth << "\n";
   }
-  s << "samples_per_sequence " << o.samples_per_sequence << "\nantialias " << (o.antialias ? 1 : 0)
+  s << "preview " << o.preview << "\nsamples_per_sequence " << o.samples_per_sequence << "\nantialias " << (o.antialias ? 1 : 0)
     << "\nlist paths: absolute\n";
   return s.str();
 }

@@ -22,7 +22,8 @@
 //   testing/kitti/kitti_test_{image,sparse_depth,ground_truth,intrinsics}.txt
 // Pose files: 8 lines of 4 numbers = two 4×4 row-major matrices, T_{t→t−δ} then T_{t→t+δ}; each maps a
 // 3-D point of camera t (metres) into camera t−δ / t+δ: X_τ = R X_t + t.
-// Validity maps: 16-bit {0, 256}. Sample i of a split is sequence i / samples_per_sequence, position
+// Validity maps: 16-bit {0, 256}. Optional previews: preview/<split>_<i>.png = image t | colour-mapped
+// depth (turbo, near = red, 0–8 m / 0–80 m) | sparse points on the darkened image. Sample i of a split is sequence i / samples_per_sequence, position
 // i % samples_per_sequence, and does not depend on the split's size or on the thread count.
 #include <cstdint>
 #include <string>
@@ -50,6 +51,7 @@ struct SynthOptions {
   double baseline = 0.54;      // KITTI stereo baseline (metres)
   LidarConfig lidar;
   bool progress = true;        // progress and ETA on stderr
+  int preview = 0;             // write preview/<split>_<i>.png (image | depth | sparse) for the first samples
 };
 
 // Fills the mode defaults and checks the values (std::invalid_argument naming the flag).
