@@ -1,0 +1,137 @@
+// `mondi eval`: scores prediction (or teacher) lists against a ground-truth list with the protocol of
+// reference-spec §6.5 — MAE, RMSE (mm), iMAE, iRMSE (1/km) per image, then averaged over images.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "engine/colormap.h"
+#include "engine/npy.h"
+#include "engine/png.h"
+#include "tools/command.h"
+#include "tools/flags.h"
+#include "train/data/path_list.h"
+#include "train/eval/metrics.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace mondi;
+
+Tensor read_map(const std::string& path, double png_scale) {
+  const std::string ext = fs::path(path).extension().string();
+  if (ext == ".npy") {
+    Tensor t = load_npy(path, DType::F32);
+    if (t.rank() == 3 && t.dim(0) == 1) t = t.reshape({t.dim(1), t.dim(2)});
+    if (t.rank() == 3 && t.dim(2) == 1) t = t.reshape({t.dim(0), t.dim(1)});
+    if (t.rank() != 2) throw std::runtime_error(path + ": expected a [H][W] array, got " + shape_str(t.shape()));
+    return t;
+  }
+  if (ext == ".png") return read_depth_png(path, png_scale);
+  throw std::runtime_error(path + ": expected a 16-bit .png depth map or a .npy array");
+}
+
+std::string csv_num(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.6f", v);
+  return b;
+}
+
+int run(const std::vector<std::string>& args) {
+  cli::Flags f("mondi eval",
+               "Scores depth predictions against ground truth (reference-spec 6.5): pixels with min < gt < max (strict)\n"
+               "and gt > 0; MAE and RMSE in mm, iMAE and iRMSE in 1/km, per image, then the mean over images.\n"
+               "Several prediction lists (e.g. every teacher's list) give one summary row each.");
+  std::vector<std::string> preds;
+  std::string gt_list, range_s, csv, err_dir, root;
+  double min_d = -1, max_d = -1, gt_scale = 256, pred_scale = 256, err_max = 0.5;
+  f.add_strings("--prediction_path", "one or more lists of predicted depth maps (.png metres x scale, or .npy metres)",
+                &preds, {}, true);
+  f.add_string("--ground_truth_path", "list of ground-truth depth maps", &gt_list, "", true);
+  f.add_string("--range", "void = (0.2, 5.0) m, kitti = (0, 100) m, or MIN,MAX in metres", &range_s, "void");
+  f.add_double("--min_evaluate_depth", "overrides the lower bound of --range (metres, strict)", &min_d, -1);
+  f.add_double("--max_evaluate_depth", "overrides the upper bound of --range (metres, strict)", &max_d, -1);
+  f.add_double("--ground_truth_scale", "PNG value per metre of the ground truth (256; 1000 for mm, 5000 TUM)", &gt_scale,
+               256);
+  f.add_double("--prediction_scale", "PNG value per metre of the predictions", &pred_scale, 256);
+  f.add_string("--output_csv", "per-image metrics CSV (one row per prediction list and image)", &csv, "");
+  f.add_string("--error_map_path", "folder for colour-mapped |pred - gt| PNGs (black = not evaluated)", &err_dir, "");
+  f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &err_max, 0.5);
+  f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
+  if (!f.parse(args)) return f.exit_code();
+  eval::EvalRange range = eval::parse_eval_range(range_s);
+  if (f.was_set("--min_evaluate_depth")) range.min_depth = min_d;
+  if (f.was_set("--max_evaluate_depth")) range.max_depth = max_d;
+  if (!(range.min_depth >= 0 && range.max_depth > range.min_depth))
+    throw std::invalid_argument("--min_evaluate_depth/--max_evaluate_depth: need 0 <= min < max");
+  if (!(err_max > 0)) throw std::invalid_argument("--error_map_max must be > 0");
+
+  data::PathList gt = data::read_path_list(gt_list, root);
+  std::ofstream out;
+  if (!csv.empty()) {
+    if (fs::path(csv).has_parent_path()) fs::create_directories(fs::path(csv).parent_path());
+    out.open(csv);
+    if (!out) throw std::runtime_error("--output_csv: cannot write " + csv);
+    out << "prediction_list,index,prediction,ground_truth,n_pixels,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_nonpositive\n";
+  }
+  std::vector<Tensor> gt_maps(gt.size());
+  std::printf("evaluation range (%.3g, %.3g) m, %zu images\n", range.min_depth, range.max_depth, gt.size());
+  std::printf("%-40s %6s %10s %10s %10s %10s\n", "prediction list", "images", "MAE", "RMSE", "iMAE", "iRMSE");
+  for (const auto& pl : preds) {
+    data::PathList pred = data::read_path_list(pl, root);
+    data::check_aligned(gt, pred);
+    std::vector<eval::DepthMetrics> per;
+    int64_t nonpos = 0;
+    for (std::size_t i = 0; i < gt.size(); ++i) {
+      if (!gt_maps[i].defined()) gt_maps[i] = read_map(gt.paths[i], gt_scale);
+      Tensor p = read_map(pred.paths[i], pred_scale);
+      if (p.shape() != gt_maps[i].shape())
+        throw std::runtime_error(pred.where(i) + ": prediction " + shape_str(p.shape()) + " differs from ground truth " +
+                                 shape_str(gt_maps[i].shape()) + " (" + gt.where(i) + ")");
+      eval::DepthMetrics m;
+      try {
+        m = eval::evaluate_depth(p, gt_maps[i], range);
+      } catch (const std::exception& e) {
+        throw std::runtime_error(pred.where(i) + ": " + e.what());
+      }
+      per.push_back(m);
+      nonpos += m.n_nonpositive;
+      if (out.is_open())
+        out << pl << ',' << i << ',' << pred.paths[i] << ',' << gt.paths[i] << ',' << m.n_pixels << ','
+            << csv_num(m.mae) << ',' << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ','
+            << m.n_nonpositive << '\n';
+      if (!err_dir.empty()) {
+        Tensor mask;
+        Tensor e = eval::abs_error_map(p, gt_maps[i], range, &mask);
+        fs::path dir = fs::path(err_dir) / fs::path(pl).stem();
+        fs::create_directories(dir);
+        char name[32];
+        std::snprintf(name, sizeof name, "%06zu.png", i);
+        write_png8((dir / name).string(), colorize(e, 0.0, err_max, &mask));
+      }
+    }
+    eval::MetricSummary s = eval::summarize(per);
+    std::printf("%-40s %6lld %10.3f %10.3f %10.3f %10.3f\n", fs::path(pl).filename().string().c_str(),
+                (long long)s.n_images, s.mean.mae, s.mean.rmse, s.mean.imae, s.mean.irmse);
+    std::printf("%-40s %6s %10.3f %10.3f %10.3f %10.3f\n", "  (std over images)", "", s.std.mae, s.std.rmse, s.std.imae,
+                s.std.irmse);
+    if (s.n_skipped)
+      std::fprintf(stderr, "mondi eval: %s: %lld images have no ground truth inside the range and are not averaged\n",
+                   pl.c_str(), (long long)s.n_skipped);
+    if (nonpos) {
+      std::fprintf(stderr, "mondi eval: %s: %lld evaluated pixels have a prediction <= 0 (inverse metrics are infinite)\n",
+                   pl.c_str(), (long long)nonpos);
+    }
+  }
+  std::printf("units: MAE, RMSE in mm; iMAE, iRMSE in 1/km\n");
+  if (out.is_open()) std::printf("per-image metrics: %s\n", csv.c_str());
+  return 0;
+}
+
+cli::Register reg{"eval", "MAE/RMSE/iMAE/iRMSE of prediction or teacher lists vs ground truth (spec 6.5)", run};
+
+}  // namespace

@@ -1,0 +1,221 @@
+// `mondi teachers`: runs the classical teachers on every frame of a set of path lists and writes their
+// outputs in the reference layout (reference-spec §6.1, §6.3–§6.4), or checks existing teacher lists.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "model/teachers/teacher.h"
+#include "model/teachers/teacher_output.h"
+#include "tools/command.h"
+#include "tools/flags.h"
+#include "train/data/formats.h"
+#include "train/data/path_list.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace mondi;
+
+std::string format_duration(double s) {
+  char b[32];
+  if (s < 60) std::snprintf(b, sizeof b, "%.0fs", s);
+  else if (s < 3600) std::snprintf(b, sizeof b, "%dm%02ds", int(s) / 60, int(s) % 60);
+  else std::snprintf(b, sizeof b, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
+  return b;
+}
+
+// Output path of frame i: the sparse-depth path relative to the deepest folder shared by all sparse
+// paths, with any folder named "sparse_depth" dropped (VOID: <seq>/sparse_depth/<ts>.png -> <seq>/<ts>.png).
+std::vector<std::string> relative_outputs(const std::vector<std::string>& paths) {
+  std::vector<fs::path> ps;
+  for (auto& p : paths) ps.push_back(fs::path(p).lexically_normal());
+  fs::path common = ps[0].parent_path();
+  auto under = [](const fs::path& p, const fs::path& dir) {
+    std::string r = p.lexically_relative(dir).string();
+    return !r.empty() && r.rfind("..", 0) != 0;
+  };
+  for (auto& p : ps)
+    while (!common.empty() && !under(p.parent_path(), common)) common = common.parent_path();
+  std::vector<std::string> out;
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    fs::path rel = common.empty() ? ps[i].relative_path() : ps[i].lexically_relative(common);
+    fs::path kept;
+    for (auto& c : rel)
+      if (c != "sparse_depth") kept /= c;
+    kept.replace_extension(".png");
+    if (!seen.insert(kept.string()).second)
+      throw std::runtime_error("--sparse_depth_path: two entries map to the same output name " + kept.string() +
+                               " (line " + std::to_string(i + 1) + ")");
+    out.push_back(kept.string());
+  }
+  return out;
+}
+
+// The centre frame of a [t-δ | t | t+δ] triplet, or the image itself when it has the depth's width.
+Tensor centre_frame(const std::string& path, int64_t H, int64_t W) {
+  Tensor im = data::read_image(path);
+  if (im.dim(0) != H)
+    throw std::runtime_error(path + ": image height " + std::to_string(im.dim(0)) + " differs from the sparse depth's " +
+                             std::to_string(H));
+  if (im.dim(1) == W) return im;
+  if (im.dim(1) != 3 * W)
+    throw std::runtime_error(path + ": image width " + std::to_string(im.dim(1)) + " is neither the sparse depth's " +
+                             std::to_string(W) + " nor a triplet of it (" + std::to_string(3 * W) + ")");
+  Tensor c = Tensor::empty({H, W, 3});
+  const float* s = im.data<float>();
+  float* d = c.data<float>();
+  for (int64_t y = 0; y < H; ++y)
+    for (int64_t x = 0; x < W * 3; ++x) d[(y * W) * 3 + x] = s[(y * 3 * W + W) * 3 + x];
+  return c;
+}
+
+class Progress {
+ public:
+  Progress(const char* what, std::size_t total) : what_(what), total_(total), tty_(isatty(2)) {}
+  void update(std::size_t done) {
+    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    bool last = done == total_;
+    if (!tty_ && !last && el - last_print_ < 10.0) return;
+    if (tty_ && !last && el - last_print_ < 0.2) return;
+    last_print_ = el;
+    double rate = el > 0 ? double(done) / el : 0.0;
+    double eta = rate > 0 ? double(total_ - done) / rate : 0.0;
+    std::fprintf(stderr, "%s[%s] %zu/%zu frames, %.2f frames/s, elapsed %s, ETA %s%s", tty_ ? "\r" : "", what_, done,
+                 total_, rate, format_duration(el).c_str(), format_duration(eta).c_str(), tty_ && !last ? "" : "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  const char* what_;
+  std::size_t total_;
+  bool tty_;
+  std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
+  double last_print_ = -1e9;
+};
+
+int run_check(const std::vector<std::string>& lists, const std::string& sparse_list, const std::string& root, bool mask) {
+  if (sparse_list.empty()) throw std::invalid_argument("--check needs --sparse_depth_path (the sizes to match)");
+  data::PathList sparse = data::read_path_list(sparse_list, root);
+  int bad = 0;
+  for (const auto& lf : lists) {
+    data::PathList tl = data::read_path_list(lf, root);
+    data::check_aligned(sparse, tl);
+    int64_t masked = 0, low = 0;
+    for (std::size_t i = 0; i < tl.size(); ++i) {
+      try {
+        Tensor z = data::read_depth(sparse.paths[i]);
+        teachers::TeacherMapReport r;
+        teachers::load_teacher_map(tl.paths[i], int(z.dim(0)), int(z.dim(1)),
+                                   mask ? teachers::TeacherMapPolicy::Mask : teachers::TeacherMapPolicy::Reject, &r);
+        if (r.n_nan || r.n_inf || r.n_negative) {
+          ++masked;
+          std::fprintf(stderr, "%s: %s\n", tl.where(i).c_str(), r.summary().c_str());
+        }
+        if (r.n_valid * 2 < r.n_pixels) {
+          ++low;
+          std::fprintf(stderr, "%s: warning: only %s\n", tl.where(i).c_str(), r.summary().c_str());
+        }
+      } catch (const std::exception& e) {
+        ++bad;
+        std::fprintf(stderr, "%s: rejected: %s\n", tl.where(i).c_str(), e.what());
+      }
+    }
+    std::printf("%s: %zu maps, %d rejected, %lld masked, %lld under 50%% valid\n", lf.c_str(), tl.size(), bad,
+                (long long)masked, (long long)low);
+  }
+  return bad ? 1 : 0;
+}
+
+int run(const std::vector<std::string>& args) {
+  cli::Flags f("mondi teachers",
+               "Writes classical teacher outputs (16-bit PNG, metres x 256) for every frame of the lists, one output list\n"
+               "per teacher; or, with --check, validates teacher lists (NaN, inf, negative, all-zero, size mismatch).\n"
+               "Methods: nearest, ip_basic, ip_basic_vio, geodesic, harmonic, or all. Training triplets (image width 3W)\n"
+               "use the centre frame. List entries (and --output_path) are relative to --root like the input lists. Outputs: <output_path>/<method>/<sparse path relative to the lists' common folder,\n"
+               "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).");
+  std::vector<std::string> methods, check;
+  std::string image_list, sparse_list, K_list, out_dir, list_prefix, root;
+  bool mask = false, skip_existing = false;
+  f.add_strings("--method", "teachers to run (names or 'all')", &methods, {});
+  f.add_string("--image_path", "list of RGB images or [t-d | t | t+d] triplets", &image_list, "");
+  f.add_string("--sparse_depth_path", "list of sparse depth PNGs (metres x 256)", &sparse_list, "");
+  f.add_string("--intrinsics_path", "list of K files (.npy or .txt); optional, checked when given", &K_list, "");
+  f.add_string("--output_path", "folder for the teacher outputs", &out_dir, "");
+  f.add_string("--output_list_prefix", "write lists as <prefix>-<method>.txt", &list_prefix, "");
+  f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
+  f.add_bool("--skip_existing", "keep output files that already exist (resume an interrupted run)", &skip_existing, false);
+  f.add_strings("--check", "teacher lists to validate against --sparse_depth_path instead of generating", &check, {});
+  f.add_bool("--mask", "with --check: mask NaN/inf/negative pixels (report them) instead of rejecting the map", &mask,
+             false);
+  if (!f.parse(args)) return f.exit_code();
+  if (!check.empty()) return run_check(check, sparse_list, root, mask);
+
+  if (methods.empty()) throw std::invalid_argument("--method: give at least one teacher (or 'all'), or --check");
+  if (sparse_list.empty()) throw std::invalid_argument("--sparse_depth_path is required");
+  if (out_dir.empty()) throw std::invalid_argument("--output_path is required");
+  std::vector<const teachers::TeacherInfo*> run_list;
+  for (const auto& m : methods) {
+    if (m == "all")
+      for (const auto& t : teachers::teacher_registry()) run_list.push_back(&t);
+    else
+      run_list.push_back(&teachers::find_teacher(m));
+  }
+  bool need_image = false;
+  for (auto* t : run_list) need_image = need_image || t->needs_image;
+  if (need_image && image_list.empty()) throw std::invalid_argument("--image_path is required by the chosen teachers");
+
+  data::PathList sparse = data::read_path_list(sparse_list, root), images, Ks;
+  if (!image_list.empty()) {
+    images = data::read_path_list(image_list, root);
+    data::check_aligned(sparse, images);
+  }
+  if (!K_list.empty()) {
+    Ks = data::read_path_list(K_list, root);
+    data::check_aligned(sparse, Ks);
+  }
+  const std::vector<std::string> rel = relative_outputs(sparse.paths);
+  std::map<std::string, std::vector<std::string>> written;
+  Progress progress("teachers", sparse.size());
+  for (std::size_t i = 0; i < sparse.size(); ++i) {
+    Tensor z = data::read_depth(sparse.paths[i]), image, K;
+    try {
+      if (!images.empty()) image = centre_frame(images.paths[i], z.dim(0), z.dim(1));
+      if (!Ks.empty()) {
+        data::Mat3 k = data::read_intrinsics(Ks.paths[i]);
+        K = Tensor::from({3, 3}, std::vector<double>(k.begin(), k.end()));
+      }
+      for (auto* t : run_list) {
+        const std::string entry = (fs::path(out_dir) / t->name / rel[i]).string();
+        const std::string out = data::resolve_path(root, entry);
+        written[t->name].push_back(entry);
+        if (skip_existing && fs::exists(out)) continue;
+        fs::create_directories(fs::path(out).parent_path());
+        teachers::save_teacher_map(out, t->run(z, t->needs_image ? image : Tensor(), K));
+      }
+    } catch (const std::exception& e) {
+      throw std::runtime_error(sparse.where(i) + " (" + sparse.paths[i] + "): " + e.what());
+    }
+    progress.update(i + 1);
+  }
+  for (auto* t : run_list) {
+    std::string lf = list_prefix.empty() ? data::resolve_path(root, (fs::path(out_dir) / (t->name + ".txt")).string())
+                                         : list_prefix + "-" + t->name + ".txt";
+    if (fs::path(lf).has_parent_path()) fs::create_directories(fs::path(lf).parent_path());
+    data::write_path_list(lf, written[t->name]);
+    std::printf("%s: %zu maps, list %s\n", t->name.c_str(), written[t->name].size(), lf.c_str());
+  }
+  return 0;
+}
+
+cli::Register reg{"teachers", "classical teacher outputs for path lists (nearest, IP-Basic, geodesic, harmonic); --check",
+                  run};
+
+}  // namespace
