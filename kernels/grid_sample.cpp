@@ -1,10 +1,13 @@
 #include "kernels/grid_sample.h"
 
 #include <algorithm>
+#include <initializer_list>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <xsimd/xsimd.hpp>
 
 namespace mondi::kernels {
 
@@ -137,7 +140,10 @@ void grid_sample_backward_ref(const SampleGeom& g, const T* image, const T* coor
 
 // ---------------------------------------------------------------------------------------------
 // Fast kernels. Forward and the coordinate gradient are gathers: one (sample, output row) per work
-// item, disjoint writes.
+// item, disjoint writes. The bilinear footprints of L = batch size consecutive samples are computed
+// with xsimd in the same operation order as the scalar reference (so forward and coordinate gradient
+// are bitwise equal to it); for C ≤ 4 the corner values are fetched with vector gathers per channel,
+// for wider images each sample's channel loop runs over contiguous memory.
 //
 // The image gradient is a scatter: sample t adds to the 2×2 pixels at rows y₀ and y₀+1. To make it
 // deterministic without atomics, the samples of each image are first bucketed by y₀ with a stable
@@ -151,38 +157,225 @@ void grid_sample_backward_ref(const SampleGeom& g, const T* image, const T* coor
 
 namespace {
 
-template <int CT> void forward_rows(const SampleGeom& g, const float* image, const float* coords, float* out, float* valid) {
+using bf = xsimd::batch<float>;
+using bi = xsimd::batch<int32_t>;
+constexpr int L = int(bf::size);
+static_assert(int(bi::size) == L, "float and int32 batches must have the same width");
+
+constexpr int kGatherChannels = 4;  // up to this many channels use per-channel vector gathers
+
+// xsimd 8.1 gathers floats element by element; use the hardware gather where there is one.
+inline bf gather(const float* base, const bi& idx) {
+#if defined(__AVX512F__)
+  if constexpr (L == 16) return _mm512_i32gather_ps(idx, base, 4);
+#elif defined(__AVX2__)
+  if constexpr (L == 8) return _mm256_i32gather_ps(base, idx, 4);
+#endif
+  return bf::gather(base, idx);
+}
+
+bi iota() {
+  alignas(64) int32_t v[L];
+  for (int i = 0; i < L; ++i) v[i] = i;
+  return bi::load_aligned(v);
+}
+
+inline bf pad_v(bf c, int size, Padding p, bf& mult) {
+  const bf zero(0.f), one(1.f);
+  if (p == Padding::Border) {
+    const bf hi(float(size - 1));
+    mult = xsimd::select((c > zero) & (c < hi), one, zero);
+    return xsimd::min(xsimd::select(c > zero, c, zero), hi);
+  }
+  mult = one;
+  return xsimd::min(xsimd::select(c >= bf(-2.f), c, bf(-2.f)), bf(float(size + 1)));
+}
+
+struct VTap {
+  bi off[4];
+  bf wt[4], in[4];
+  bf e, w, n, s, mx, my, fy;
+};
+
+inline VTap make_vtap(bf xs, bf ys, const SampleGeom& g) {
+  VTap t;
+  const bf zero(0.f), one(1.f);
+  const bf x = pad_v(xs, g.W, g.padding, t.mx), y = pad_v(ys, g.H, g.padding, t.my);
+  const bf fx = xsimd::floor(x);
+  t.fy = xsimd::floor(y);
+  t.w = x - fx, t.e = one - t.w, t.n = y - t.fy, t.s = one - t.n;
+  const bf Wm1(float(g.W - 1)), Hm1(float(g.H - 1));
+  const auto ix0 = (fx >= zero) & (fx <= Wm1), ix1 = (fx >= bf(-1.f)) & (fx <= bf(float(g.W - 2)));
+  const auto iy0 = (t.fy >= zero) & (t.fy <= Hm1), iy1 = (t.fy >= bf(-1.f)) & (t.fy <= bf(float(g.H - 2)));
+  t.in[0] = xsimd::select(ix0 & iy0, one, zero), t.in[1] = xsimd::select(ix1 & iy0, one, zero);
+  t.in[2] = xsimd::select(ix0 & iy1, one, zero), t.in[3] = xsimd::select(ix1 & iy1, one, zero);
+  t.wt[0] = (t.s * t.e) * t.in[0], t.wt[1] = (t.s * t.w) * t.in[1];
+  t.wt[2] = (t.n * t.e) * t.in[2], t.wt[3] = (t.n * t.w) * t.in[3];
+  const bi cx0 = xsimd::to_int(xsimd::min(xsimd::max(fx, zero), Wm1));
+  const bi cx1 = xsimd::to_int(xsimd::min(xsimd::max(fx + one, zero), Wm1));
+  const bi cy0 = xsimd::to_int(xsimd::min(xsimd::max(t.fy, zero), Hm1));
+  const bi cy1 = xsimd::to_int(xsimd::min(xsimd::max(t.fy + one, zero), Hm1));
+  const bi Wv(g.W), Cv(g.C);
+  t.off[0] = (cy0 * Wv + cx0) * Cv, t.off[1] = (cy0 * Wv + cx1) * Cv;
+  t.off[2] = (cy1 * Wv + cx0) * Cv, t.off[3] = (cy1 * Wv + cx1) * Cv;
+  return t;
+}
+
+#if defined(__AVX512F__)
+constexpr bool kAvx512 = L == 16;
+inline __m512i index16(std::initializer_list<int> v) {
+  alignas(64) int32_t a[16];
+  int i = 0;
+  for (int x : v) a[i++] = x;
+  return _mm512_load_si512(a);
+}
+#else
+constexpr bool kAvx512 = false;
+#endif
+
+// (x, y) pairs of L consecutive samples → xs, ys.
+inline void load_xy(const float* xy, const bi& idx2, bf& xs, bf& ys) {
+#if defined(__AVX512F__)
+  if constexpr (kAvx512) {
+    static const __m512i even = index16({0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30});
+    static const __m512i odd = index16({1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31});
+    const __m512 a = _mm512_loadu_ps(xy), b = _mm512_loadu_ps(xy + 16);
+    xs = _mm512_permutex2var_ps(a, even, b);
+    ys = _mm512_permutex2var_ps(a, odd, b);
+    return;
+  }
+#endif
+  xs = gather(xy, idx2);
+  ys = gather(xy + 1, idx2);
+}
+
+// o[j·C + c] = v[c][j] for the L samples of a chunk (C ≤ kGatherChannels).
+inline void store_channels(const bf* v, int C, float* o) {
+  if (C == 1) {
+    v[0].store_unaligned(o);
+    return;
+  }
+#if defined(__AVX512F__)
+  if (kAvx512 && C == 3) {
+    // Output float p = 3j + c comes from v[c][j]: two-source permutes of v[0], v[1], then v[2] blended in.
+    static const __m512i i01[3] = {
+        index16({0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5}),
+        index16({21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26}),
+        index16({0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0})};
+    static const __m512i i2[3] = {index16({0, 0, 0, 0, 0, 1, 0, 0, 2, 0, 0, 3, 0, 0, 4, 0}),
+                                  index16({0, 5, 0, 0, 6, 0, 0, 7, 0, 0, 8, 0, 0, 9, 0, 0}),
+                                  index16({10, 0, 0, 11, 0, 0, 12, 0, 0, 13, 0, 0, 14, 0, 0, 15})};
+    static const __mmask16 m2[3] = {0x4924, 0x2492, 0x9249};
+    for (int k = 0; k < 3; ++k) {
+      const __m512 ab = _mm512_permutex2var_ps(v[0], i01[k], v[1]);
+      _mm512_storeu_ps(o + 16 * k, _mm512_mask_permutexvar_ps(ab, m2[k], i2[k], v[2]));
+    }
+    return;
+  }
+#endif
+  alignas(64) float tmp[kGatherChannels][L];
+  for (int c = 0; c < C; ++c) v[c].store_aligned(tmp[c]);
+  for (int j = 0; j < L; ++j)
+    for (int c = 0; c < C; ++c) o[j * C + c] = tmp[c][j];
+}
+
+// d[2j] += x[j], d[2j+1] += y[j].
+inline void add_pairs(const bf& x, const bf& y, float* d) {
+#if defined(__AVX512F__)
+  if constexpr (kAvx512) {
+    static const __m512i lo = index16({0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23});
+    static const __m512i hi = index16({8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31});
+    _mm512_storeu_ps(d, _mm512_add_ps(_mm512_loadu_ps(d), _mm512_permutex2var_ps(x, lo, y)));
+    _mm512_storeu_ps(d + 16, _mm512_add_ps(_mm512_loadu_ps(d + 16), _mm512_permutex2var_ps(x, hi, y)));
+    return;
+  }
+#endif
+  alignas(64) float tx[L], ty[L];
+  x.store_aligned(tx);
+  y.store_aligned(ty);
+  for (int j = 0; j < L; ++j) d[2 * j] += tx[j], d[2 * j + 1] += ty[j];
+}
+
+void forward_rows(const SampleGeom& g, const float* image, const float* coords, float* out, float* valid) {
   const int64_t rows = int64_t(g.N) * g.Ho, S = int64_t(g.H) * g.W * g.C;
+  const int C = g.C;
+  const bi idx2 = iota() * bi(2);
 #pragma omp parallel for schedule(static)
   for (int64_t r = 0; r < rows; ++r) {
     const float* img = image + (r / g.Ho) * S;
-    for (int64_t t = r * g.Wo; t < (r + 1) * g.Wo; ++t) {
-      const Tap<float> tap = make_tap(coords + 2 * t, g.H, g.W, g.C, g.padding);
-      interpolate<float, CT>(tap, img, g.C, out + t * g.C);
+    const int64_t t0 = r * g.Wo;
+    int i = 0;
+    for (; i + L <= g.Wo; i += L) {
+      const int64_t t = t0 + i;
+      bf xs, ys;
+      load_xy(coords + 2 * t, idx2, xs, ys);
+      const VTap v = make_vtap(xs, ys, g);
+      float* o = out + t * C;
+      if (C <= kGatherChannels) {
+        bf acc[kGatherChannels];
+        for (int c = 0; c < C; ++c) {
+          const float* ic = img + c;
+          acc[c] = gather(ic, v.off[0]) * v.wt[0] + gather(ic, v.off[1]) * v.wt[1] + gather(ic, v.off[2]) * v.wt[2] +
+                   gather(ic, v.off[3]) * v.wt[3];
+        }
+        store_channels(acc, C, o);
+      } else {
+        alignas(64) int32_t off[4][L];
+        alignas(64) float wt[4][L];
+        for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
+        for (int j = 0; j < L; ++j) {
+          const float *a = img + off[0][j], *b = img + off[1][j], *c_ = img + off[2][j], *d = img + off[3][j];
+          float* oj = o + j * C;
+          for (int c = 0; c < C; ++c) oj[c] = a[c] * wt[0][j] + b[c] * wt[1][j] + c_[c] * wt[2][j] + d[c] * wt[3][j];
+        }
+      }
+      if (valid) {
+        const bf zero(0.f);
+        const auto in = (xs >= zero) & (xs <= bf(float(g.W - 1))) & (ys >= zero) & (ys <= bf(float(g.H - 1)));
+        xsimd::select(in, bf(1.f), zero).store_unaligned(valid + t);
+      }
+    }
+    for (; i < g.Wo; ++i) {
+      const int64_t t = t0 + i;
+      const Tap<float> tap = make_tap(coords + 2 * t, g.H, g.W, C, g.padding);
+      interpolate<float, 0>(tap, img, C, out + t * C);
       if (valid) valid[t] = inside(coords + 2 * t, g.H, g.W);
     }
   }
 }
 
-template <int CT> void coord_grad_rows(const SampleGeom& g, const float* image, const float* coords, const float* dout, float* dcoords) {
+void coord_grad_rows(const SampleGeom& g, const float* image, const float* coords, const float* dout, float* dcoords) {
   const int64_t rows = int64_t(g.N) * g.Ho, S = int64_t(g.H) * g.W * g.C;
+  const int C = g.C;
+  const bi idx2 = iota() * bi(2), idxC = iota() * bi(C);
 #pragma omp parallel for schedule(static)
   for (int64_t r = 0; r < rows; ++r) {
     const float* img = image + (r / g.Ho) * S;
-    for (int64_t t = r * g.Wo; t < (r + 1) * g.Wo; ++t) {
-      const Tap<float> tap = make_tap(coords + 2 * t, g.H, g.W, g.C, g.padding);
-      coord_grad<float, CT>(tap, img, dout + t * g.C, g.C, dcoords + 2 * t);
+    const int64_t t0 = r * g.Wo;
+    int i = 0;
+    if (C <= kGatherChannels)
+      for (; i + L <= g.Wo; i += L) {
+        const int64_t t = t0 + i;
+        bf xs, ys;
+        load_xy(coords + 2 * t, idx2, xs, ys);
+        const VTap v = make_vtap(xs, ys, g);
+        bf gx(0.f), gy(0.f);
+        for (int c = 0; c < C; ++c) {
+          const float* ic = img + c;
+          const bf nw = gather(ic, v.off[0]) * v.in[0], ne = gather(ic, v.off[1]) * v.in[1];
+          const bf sw = gather(ic, v.off[2]) * v.in[2], se = gather(ic, v.off[3]) * v.in[3];
+          const bf go = gather(dout + t * C + c, idxC);
+          gx = gx + ((ne - nw) * v.s + (se - sw) * v.n) * go;
+          gy = gy + ((sw - nw) * v.e + (se - ne) * v.w) * go;
+        }
+        add_pairs(gx * v.mx, gy * v.my, dcoords + 2 * t);
+      }
+    for (; i < g.Wo; ++i) {
+      const int64_t t = t0 + i;
+      const Tap<float> tap = make_tap(coords + 2 * t, g.H, g.W, C, g.padding);
+      coord_grad<float, 0>(tap, img, dout + t * C, C, dcoords + 2 * t);
     }
   }
-}
-
-// Bucket of a sample: y₀ + 1 ∈ [0, H] when some corner can be inside, else −1.
-inline int bucket_of(const float* xy, const SampleGeom& g) {
-  float m;
-  const float x = pad_coord(xy[0], g.W, g.padding, m), y = pad_coord(xy[1], g.H, g.padding, m);
-  const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-  if (x0 < -1 || x0 > g.W - 1 || y0 < -1 || y0 > g.H - 1) return -1;
-  return y0 + 1;
 }
 
 constexpr int kBandRows = 8;
@@ -195,29 +388,63 @@ template <int CT> inline void add_corner(float* dst, float wt, const float* go, 
 template <int CT>
 void image_grad(const SampleGeom& g, const float* coords, const float* dout, float* dimage) {
   const int64_t P = int64_t(g.Ho) * g.Wo, S = int64_t(g.H) * g.W * g.C;
-  const int B = g.H + 1;  // buckets per image
-  static thread_local std::vector<int32_t> order;
+  const int B = g.H + 1;  // buckets per image: y₀ + 1 ∈ [0, H]
+  static thread_local std::vector<int32_t> order, keys;
   static thread_local std::vector<int64_t> start;
   order.resize(size_t(g.N) * P);
+  keys.resize(size_t(g.N) * P);
   start.resize(size_t(g.N) * (B + 1));
   int32_t* ord = order.data();
+  int32_t* key = keys.data();
   int64_t* st = start.data();
+  const bi idx2 = iota() * bi(2);
 
+  // Bucket key of every sample (−1 when no corner can be inside), then a stable counting sort.
+  const int64_t rows = int64_t(g.N) * g.Ho;
+#pragma omp parallel for schedule(static)
+  for (int64_t r = 0; r < rows; ++r) {
+    const int64_t t0 = r * g.Wo;
+    int i = 0;
+    for (; i + L <= g.Wo; i += L) {
+      bf xs, ys, m;
+      load_xy(coords + 2 * (t0 + i), idx2, xs, ys);
+      const bf fx = xsimd::floor(pad_v(xs, g.W, g.padding, m)), fy = xsimd::floor(pad_v(ys, g.H, g.padding, m));
+      const auto ok = (fx >= bf(-1.f)) & (fx <= bf(float(g.W - 1))) & (fy >= bf(-1.f)) & (fy <= bf(float(g.H - 1)));
+      xsimd::to_int(xsimd::select(ok, fy + bf(1.f), bf(-1.f))).store_unaligned(key + t0 + i);
+    }
+    for (; i < g.Wo; ++i) {
+      const Tap<float> tap = make_tap(coords + 2 * (t0 + i), g.H, g.W, g.C, g.padding);
+      const bool ok = tap.x0 >= -1 && tap.x0 <= g.W - 1 && tap.y0 >= -1 && tap.y0 <= g.H - 1;
+      key[t0 + i] = ok ? tap.y0 + 1 : -1;
+    }
+  }
 #pragma omp parallel for schedule(static)
   for (int n = 0; n < g.N; ++n) {
-    const float* xy = coords + 2 * n * P;
+    const int32_t* kn = key + n * P;
     int64_t* s = st + int64_t(n) * (B + 1);
+    // Warps keep long runs of equal keys, so counts and insert positions are carried in registers
+    // along a run instead of incrementing one memory counter per sample.
     std::fill(s, s + B + 1, 0);
-    for (int64_t q = 0; q < P; ++q) {
-      const int b = bucket_of(xy + 2 * q, g);
-      if (b >= 0) ++s[b + 1];
+    for (int64_t q = 0; q < P;) {
+      const int32_t k = kn[q];
+      int64_t e = q + 1;
+      while (e < P && kn[e] == k) ++e;
+      if (k >= 0) s[k + 1] += e - q;
+      q = e;
     }
     for (int b = 0; b < B; ++b) s[b + 1] += s[b];
     std::vector<int64_t> pos(s, s + B);
     int32_t* o = ord + n * P;
-    for (int64_t q = 0; q < P; ++q) {
-      const int b = bucket_of(xy + 2 * q, g);
-      if (b >= 0) o[pos[b]++] = int32_t(q);
+    for (int64_t q = 0; q < P;) {
+      const int32_t k = kn[q];
+      int64_t e = q + 1;
+      while (e < P && kn[e] == k) ++e;
+      if (k >= 0) {
+        int32_t* dst = o + pos[k];
+        for (int64_t j = q; j < e; ++j) dst[j - q] = int32_t(j);
+        pos[k] += e - q;
+      }
+      q = e;
     }
   }
 
@@ -231,55 +458,56 @@ void image_grad(const SampleGeom& g, const float* coords, const float* dout, flo
     const int32_t* o = ord + n * P;
     const int64_t* s = st + int64_t(n) * (B + 1);
     float* dimg = dimage + n * S;
-    for (int y0 = r0 - 1; y0 < r1; ++y0) {
-      const bool north = y0 >= r0, south = y0 + 1 < r1;
-      for (int64_t i = s[y0 + 1]; i < s[y0 + 2]; ++i) {
-        const int64_t q = o[i];
-        const Tap<float> tap = make_tap(xy + 2 * q, g.H, g.W, g.C, g.padding);
-        const float* gq = go + q * g.C;
-        if (north) {
-          add_corner<CT>(dimg + tap.off[0], tap.wt[0], gq, g.C);
-          add_corner<CT>(dimg + tap.off[1], tap.wt[1], gq, g.C);
+    const int64_t lo = s[r0], hi = s[r1 + 1];  // buckets y₀ = r0−1 … r1−1
+    for (int64_t i = lo; i < hi; i += L) {
+      const int m = int(std::min<int64_t>(L, hi - i));
+      alignas(64) int32_t qs[L];
+      for (int j = 0; j < L; ++j) qs[j] = o[i + (j < m ? j : 0)];
+      const bi q = bi::load_aligned(qs);
+      const bi q2 = q * bi(2);
+      const VTap v = make_vtap(gather(xy, q2), gather(xy + 1, q2), g);
+      alignas(64) int32_t off[4][L], y0[L];
+      alignas(64) float wt[4][L];
+      for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
+      xsimd::to_int(v.fy).store_aligned(y0);
+      for (int j = 0; j < m; ++j) {
+        const float* gq = go + int64_t(qs[j]) * g.C;
+        if (y0[j] >= r0) {
+          add_corner<CT>(dimg + off[0][j], wt[0][j], gq, g.C);
+          add_corner<CT>(dimg + off[1][j], wt[1][j], gq, g.C);
         }
-        if (south) {
-          add_corner<CT>(dimg + tap.off[2], tap.wt[2], gq, g.C);
-          add_corner<CT>(dimg + tap.off[3], tap.wt[3], gq, g.C);
+        if (y0[j] + 1 < r1) {
+          add_corner<CT>(dimg + off[2][j], wt[2][j], gq, g.C);
+          add_corner<CT>(dimg + off[3][j], wt[3][j], gq, g.C);
         }
       }
     }
   }
 }
 
-template <template <int> class F, class... A> void by_channels(int C, A&&... a) {
-  if (C == 1) F<1>::run(a...);
-  else if (C == 3) F<3>::run(a...);
-  else F<0>::run(a...);
+void check_int32_offsets(const SampleGeom& g, const char* what) {
+  if (int64_t(g.H) * g.W * g.C >= (int64_t(1) << 31) || int64_t(g.Ho) * g.Wo * 2 >= (int64_t(1) << 31))
+    throw std::invalid_argument(std::string(what) + ": one image must hold fewer than 2^31 elements");
 }
-
-template <int CT> struct Forward {
-  static void run(const SampleGeom& g, const float* i, const float* c, float* o, float* v) { forward_rows<CT>(g, i, c, o, v); }
-};
-template <int CT> struct CoordGrad {
-  static void run(const SampleGeom& g, const float* i, const float* c, const float* d, float* dc) {
-    coord_grad_rows<CT>(g, i, c, d, dc);
-  }
-};
-template <int CT> struct ImageGrad {
-  static void run(const SampleGeom& g, const float* c, const float* d, float* di) { image_grad<CT>(g, c, d, di); }
-};
 
 }  // namespace
 
 void grid_sample(const SampleGeom& g, const float* image, const float* coords, float* out, float* valid) {
   check_sample_geom(g, "grid_sample");
-  by_channels<Forward>(g.C, g, image, coords, out, valid);
+  check_int32_offsets(g, "grid_sample");
+  forward_rows(g, image, coords, out, valid);
 }
 
 void grid_sample_backward(const SampleGeom& g, const float* image, const float* coords, const float* dout,
                           float* dimage, float* dcoords) {
   check_sample_geom(g, "grid_sample_backward");
-  if (dimage) by_channels<ImageGrad>(g.C, g, coords, dout, dimage);
-  if (dcoords) by_channels<CoordGrad>(g.C, g, image, coords, dout, dcoords);
+  check_int32_offsets(g, "grid_sample_backward");
+  if (dimage) {
+    if (g.C == 1) image_grad<1>(g, coords, dout, dimage);
+    else if (g.C == 3) image_grad<3>(g, coords, dout, dimage);
+    else image_grad<0>(g, coords, dout, dimage);
+  }
+  if (dcoords) coord_grad_rows(g, image, coords, dout, dcoords);
 }
 
 #define MONDI_INSTANTIATE(T)                                                                          \

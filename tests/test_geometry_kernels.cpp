@@ -454,7 +454,8 @@ TEST_CASE("grid sample: fast versus reference (forward, both gradients), thread 
     int N, H, W, C, Ho, Wo;
   };
   for (Case cs : {Case{2, 7, 9, 3, 7, 9}, Case{1, 5, 6, 1, 9, 4}, Case{3, 11, 13, 5, 6, 17}, Case{1, 1, 1, 3, 2, 3},
-                  Case{2, 33, 20, 2, 25, 19}}) {
+                  Case{2, 33, 20, 2, 25, 19}, Case{2, 9, 40, 3, 7, 37}, Case{1, 6, 50, 4, 5, 48},
+                  Case{2, 8, 35, 1, 8, 35}, Case{1, 7, 21, 6, 9, 33}}) {
     for (Padding pad : {Padding::Border, Padding::Zeros}) {
       SampleGeom g{cs.N, cs.H, cs.W, cs.C, cs.Ho, cs.Wo, pad};
       CAPTURE(cs.H);

@@ -1,0 +1,92 @@
+#!/usr/bin/python3
+"""PyTorch CPU timings of the geometry kernels at 8x3x448x576, for side-by-side ratios with
+bench/bench_geometry.cpp (same coordinate pattern: identity + smooth motion of a few pixels).
+
+  grid_sample fwd        F.grid_sample(bilinear, border, align_corners=True)
+  grid_sample fwd+bwd    forward + backward to image and grid
+  reproject fwd / +bwd   the reference's backproject -> K~T -> divide by (z + 1e-7), pixel coords
+
+Usage: /usr/bin/python3 bench/torch_geometry.py [threads=2] [repetitions=10]; prints the median and
+the minimum wall time per op in ms.
+"""
+import math
+import sys
+import time
+
+import torch
+import torch.nn.functional as F
+
+threads = int(sys.argv[1]) if len(sys.argv) > 1 else 2
+reps = int(sys.argv[2]) if len(sys.argv) > 2 else 10
+torch.set_num_threads(threads)
+N, C, H, W = 8, 3, 448, 576
+
+g = torch.Generator().manual_seed(0)
+image = torch.rand(N, C, H, W, generator=g)
+dout = torch.rand(N, C, H, W, generator=g) * 2 - 1
+v, u = torch.meshgrid(torch.arange(H, dtype=torch.float32), torch.arange(W, dtype=torch.float32), indexing="ij")
+n = torch.arange(N, dtype=torch.float32).view(N, 1, 1)
+x = u + 4.0 * torch.sin(0.01 * v + n) + 2.0 * torch.cos(0.013 * u) + (torch.rand(N, H, W, generator=g) - 0.5) * 0.6
+y = v + 3.0 * torch.cos(0.011 * u + n) + 1.5 * torch.sin(0.017 * v) + (torch.rand(N, H, W, generator=g) - 0.5) * 0.6
+grid = torch.stack([2 * x / (W - 1) - 1, 2 * y / (H - 1) - 1], -1).contiguous()
+depth = 0.5 + 9.5 * torch.rand(N, 1, H, W, generator=g)
+K = torch.tensor([[0.9 * W, 0, 0.5 * W], [0, 0.9 * W, 0.5 * H], [0, 0, 1.0]]).repeat(N, 1, 1)
+T = torch.eye(4).repeat(N, 1, 1)
+T[:, 0, 3] = 0.05
+T[:, 2, 3] = 0.1
+
+
+def timeit(fn):
+    fn()
+    ts = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    ts.sort()
+    return 1e3 * ts[len(ts) // 2], 1e3 * ts[0]
+
+
+def gs_fwd():
+    with torch.no_grad():
+        F.grid_sample(image, grid, mode="bilinear", padding_mode="border", align_corners=True)
+
+
+def gs_fwd_bwd():
+    im = image.clone().requires_grad_(True)
+    gr = grid.clone().requires_grad_(True)
+    out = F.grid_sample(im, gr, mode="bilinear", padding_mode="border", align_corners=True)
+    out.backward(dout)
+
+
+xy1 = torch.stack([u.reshape(-1), v.reshape(-1), torch.ones(H * W)], 0).expand(N, 3, H * W)
+
+
+def reproject(d):
+    P = torch.matmul(torch.inverse(K), xy1) * d.reshape(N, 1, -1)
+    P = torch.cat([P, torch.ones(N, 1, H * W)], 1)
+    Kh = torch.zeros(N, 4, 4)
+    Kh[:, 0:3, 0:3] = K
+    Kh[:, 3, 3] = 1
+    Q = torch.matmul(torch.matmul(Kh, T)[:, 0:3, :], P)
+    return Q[:, 0:2, :] / (Q[:, 2:3, :] + 1e-7)
+
+
+def rp_fwd():
+    with torch.no_grad():
+        reproject(depth)
+
+
+dco = torch.rand(N, 2, H * W, generator=g)
+
+
+def rp_fwd_bwd():
+    d = depth.clone().requires_grad_(True)
+    reproject(d).backward(dco)
+
+
+print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {reps} repetitions, median / min ms")
+for name, fn in [("grid_sample_fwd", gs_fwd), ("grid_sample_fwd_bwd", gs_fwd_bwd), ("reproject_fwd", rp_fwd),
+                 ("reproject_fwd_bwd", rp_fwd_bwd)]:
+    med, best = timeit(fn)
+    print(f"{name:24s} {med:9.2f} {best:9.2f}")
