@@ -209,7 +209,24 @@ def selftest(out_dir):
     for k, v in net.state_dict().items():
         assert np.array_equal(got["depth." + k], to_hwio(v.numpy())), k
     assert sum(a.size for n, a in tensors if n.startswith("depth.")) == 5332463
+    # Inputs for `mondi infer`: the parity fixture quantised to the PNG encodings, and the torch output on them.
+    from PIL import Image
+    fx = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "fixtures", "models")
+    img8 = np.round(np.load(os.path.join(fx, "image.npy"))[0] * 255).astype(np.uint8)
+    z16 = np.floor(np.load(os.path.join(fx, "sparse_depth.npy"))[0, :, :, 0] * 256).astype(np.uint16)
+    K = np.load(os.path.join(fx, "K.npy"))
+    Image.fromarray(img8).save(os.path.join(out_dir, "image.png"))
+    Image.fromarray(z16).save(os.path.join(out_dir, "sparse.png"))
+    np.savetxt(os.path.join(out_dir, "K.txt"), K[0])
+    z = z16.astype(np.float32)[None, :, :, None] / 256
+    with torch.no_grad():
+        d = net(tm.nchw(img8.astype(np.float32)[None] / 255), tm.nchw(z), tm.nchw((z > 0).astype(np.float32)),
+                torch.from_numpy(K))
+    np.save(os.path.join(out_dir, "expected_depth.npy"), d.numpy()[0, 0])
     print("selftest ok:", out)
+    print("check the C++ side with: mondi infer --checkpoint %s --image %s/image.png --sparse_depth %s/sparse.png "
+          "--intrinsics %s/K.txt --output_dir %s/out --save_npy   (compare out/image_depth.npy with expected_depth.npy)"
+          % (out, out_dir, out_dir, out_dir, out_dir))
 
 
 def main():

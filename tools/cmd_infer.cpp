@@ -1,0 +1,197 @@
+// `mondi infer`: dense depth from an RGB image, a sparse depth map and the intrinsics with a trained
+// (or imported) depth network. Inputs/outputs follow reference-spec §6.1: RGB PNG, uint16 depth PNG
+// with metres = value / 256 (0 = missing), intrinsics as a 3×3 text file or .npy.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "engine/colormap.h"
+#include "engine/npy.h"
+#include "engine/png.h"
+#include "model/depth_net_io.h"
+#include "model/synthetic_weights.h"
+#include "tools/command.h"
+#include "tools/flags.h"
+
+namespace {
+
+using namespace mondi;
+namespace fs = std::filesystem;
+
+std::vector<std::string> read_list(const std::string& path, const char* flag) {
+  std::ifstream f(path);
+  if (!f) throw std::invalid_argument(std::string(flag) + ": cannot open list file " + path);
+  std::vector<std::string> out;
+  std::string line;
+  while (std::getline(f, line)) {
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    if (!line.empty()) out.push_back(line);
+  }
+  if (out.empty()) throw std::invalid_argument(std::string(flag) + ": list file " + path + " is empty");
+  return out;
+}
+
+// 3×3 intrinsics from a .npy file or a text file of 9 numbers.
+Tensor read_intrinsics(const std::string& path) {
+  Tensor K;
+  if (path.size() > 4 && path.substr(path.size() - 4) == ".npy") {
+    K = load_npy(path, DType::F64);
+  } else {
+    std::ifstream f(path);
+    if (!f) throw std::invalid_argument("intrinsics " + path + ": cannot open file");
+    std::vector<double> v;
+    std::string tok;
+    while (f >> tok) {
+      std::size_t used = 0;
+      double x = 0;
+      try {
+        x = std::stod(tok, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != tok.size()) throw std::invalid_argument("intrinsics " + path + ": '" + tok + "' is not a number");
+      v.push_back(x);
+    }
+    if (v.size() != 9) throw std::invalid_argument("intrinsics " + path + ": expected 9 numbers, got " + std::to_string(v.size()));
+    K = Tensor::from({3, 3}, v);
+  }
+  if (K.numel() != 9) throw std::invalid_argument("intrinsics " + path + ": expected a 3x3 matrix, got " + shape_str(K.shape()));
+  std::vector<double> k = K.to_vector();
+  for (double x : k)
+    if (!std::isfinite(x)) throw std::invalid_argument("intrinsics " + path + ": non-finite entry");
+  if (!(k[0] > 0) || !(k[4] > 0) || k[6] != 0 || k[7] != 0 || k[8] != 1)
+    throw std::invalid_argument("intrinsics " + path + ": expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0");
+  std::vector<float> kf(k.begin(), k.end());
+  return Tensor::from({1, 3, 3}, kf);
+}
+
+void write_ply(const std::string& path, const Tensor& depth_hw, const Tensor& rgb_hw3, const Tensor& K) {
+  const int64_t H = depth_hw.dim(0), W = depth_hw.dim(1);
+  std::vector<double> k = K.to_vector();
+  const double fx = k[0], s = k[1], cx = k[2], fy = k[4], cy = k[5];
+  const float* d = depth_hw.data<float>();
+  const float* c = rgb_hw3.data<float>();
+  int64_t n = 0;
+  for (int64_t i = 0; i < H * W; ++i) n += d[i] > 0;
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw std::runtime_error("--ply: cannot write " + path);
+    f << "ply\nformat binary_little_endian 1.0\nelement vertex " << n
+      << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+         "property uchar blue\nend_header\n";
+    for (int64_t v = 0; v < H; ++v)
+      for (int64_t u = 0; u < W; ++u) {
+        const float z = d[v * W + u];
+        if (!(z > 0)) continue;
+        const double y = (double(v) - cy) / fy, x = (double(u) - cx - s * y) / fx;
+        float xyz[3] = {float(x * z), float(y * z), z};
+        uint8_t rgb[3];
+        for (int j = 0; j < 3; ++j) rgb[j] = uint8_t(std::lround(std::clamp(c[(v * W + u) * 3 + j], 0.f, 255.f)));
+        f.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+        f.write(reinterpret_cast<const char*>(rgb), sizeof rgb);
+      }
+    if (!f) throw std::runtime_error("--ply: write failed for " + path);
+  }
+  fs::rename(tmp, path);
+}
+
+int run(const std::vector<std::string>& args) {
+  cli::Flags f("mondi infer",
+               "Dense depth from image + sparse depth + intrinsics. Writes <out>/<stem>_depth.png (uint16, m*256),\n"
+               "<stem>_depth_color.png (turbo, near = red) and optionally <stem>.ply (coloured point cloud).");
+  std::vector<std::string> images, sparses, intrinsics;
+  std::string image_list, sparse_list, intrinsics_list, checkpoint, output_dir, model, dataset;
+  bool ply = false, synthetic = false, write_npy = false;
+  std::vector<double> color_range;
+  f.add_strings("--image", "RGB PNG file(s)", &images, {});
+  f.add_strings("--sparse_depth", "sparse depth PNG file(s) (uint16, metres*256)", &sparses, {});
+  f.add_strings("--intrinsics", "3x3 intrinsics (.txt with 9 numbers or .npy): one per image, or one for all", &intrinsics, {});
+  f.add_string("--image_list", "text file with one image path per line", &image_list, "");
+  f.add_string("--sparse_depth_list", "text file with one sparse depth path per line", &sparse_list, "");
+  f.add_string("--intrinsics_list", "text file with one intrinsics path per line", &intrinsics_list, "");
+  f.add_string("--checkpoint", "trained or imported .mondi checkpoint", &checkpoint, "");
+  f.add_string("--output_dir", "folder for the outputs", &output_dir, "", true);
+  f.add_bool("--ply", "also write a coloured point cloud per image", &ply, false);
+  f.add_bool("--save_npy", "also write <stem>_depth.npy (float32 metres, unquantised)", &write_npy, false);
+  f.add_doubles("--color_range", "depth range lo hi (m) of the colour map (default: range of each prediction)",
+                &color_range, {});
+  f.add_bool("--synthetic_weights", "no checkpoint: use the deterministic synthetic weights (testing only)", &synthetic, false);
+  f.add_string("--model", "with --synthetic_weights: student | kbnet", &model, "student");
+  f.add_string("--dataset", "with --synthetic_weights: void | kitti", &dataset, "void");
+  if (!f.parse(args)) return f.exit_code();
+
+  if (!image_list.empty()) images = read_list(image_list, "--image_list");
+  if (!sparse_list.empty()) sparses = read_list(sparse_list, "--sparse_depth_list");
+  if (!intrinsics_list.empty()) intrinsics = read_list(intrinsics_list, "--intrinsics_list");
+  if (images.empty()) throw std::invalid_argument("--image or --image_list is required");
+  if (sparses.size() != images.size())
+    throw std::invalid_argument("--sparse_depth: " + std::to_string(sparses.size()) + " files for " +
+                                std::to_string(images.size()) + " images");
+  if (intrinsics.size() != 1 && intrinsics.size() != images.size())
+    throw std::invalid_argument("--intrinsics: give one file for all images or one per image (got " +
+                                std::to_string(intrinsics.size()) + ")");
+  if (!color_range.empty() && (color_range.size() != 2 || !(color_range[0] < color_range[1])))
+    throw std::invalid_argument("--color_range: expected two numbers lo < hi");
+
+  std::unique_ptr<model::DepthNet> net;
+  if (!checkpoint.empty()) {
+    net = model::load_depth_net(checkpoint);
+  } else if (synthetic) {
+    model::Dataset d = model::parse_dataset(dataset);
+    model::DepthNetConfig cfg = model == "kbnet" ? model::DepthNetConfig::kbnet(d) : model::DepthNetConfig::student(d);
+    cfg.reference_intrinsics_bug = true;
+    net = std::make_unique<model::DepthNet>(cfg);
+    model::fill_synthetic_weights(net->params(), 0);
+  } else {
+    throw std::invalid_argument("--checkpoint is required (or --synthetic_weights for testing)");
+  }
+  fs::create_directories(output_dir);
+  std::printf("model %s (%lld parameters), %zu image(s)\n", net->config().name.c_str(),
+              (long long)net->params().trainable_numel(), images.size());
+
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Tensor rgb = read_rgb_png(images[i]);              // [H][W][3], 0..255
+    Tensor sparse = read_depth_png(sparses[i]);        // [H][W], metres
+    Tensor K = read_intrinsics(intrinsics.size() == 1 ? intrinsics[0] : intrinsics[i]);
+    const int64_t H = rgb.dim(0), W = rgb.dim(1);
+    if (sparse.dim(0) != H || sparse.dim(1) != W)
+      throw std::invalid_argument("sparse depth " + sparses[i] + " is " + shape_str(sparse.shape()) + ", image " + images[i] +
+                                  " is " + std::to_string(H) + "x" + std::to_string(W));
+    Tensor image = Tensor::empty({1, H, W, 3});
+    for (int64_t j = 0; j < H * W * 3; ++j) image.data<float>()[j] = rgb.data<float>()[j] / 255.f;
+    Tensor z = sparse.reshape({1, H, W, 1}).clone(), v = Tensor::zeros({1, H, W, 1});
+    int64_t n_points = 0;
+    for (int64_t j = 0; j < H * W; ++j)
+      if (z.data<float>()[j] > 0) v.data<float>()[j] = 1, ++n_points;
+    if (n_points == 0) std::fprintf(stderr, "warning: %s has no valid sparse depth\n", sparses[i].c_str());
+    Tensor depth;
+    {
+      NoGrad ng;
+      depth = net->forward(constant(image), constant(z), constant(v), K).value().reshape({H, W});
+    }
+    double lo = 1e300, hi = -1e300;
+    for (int64_t j = 0; j < H * W; ++j) lo = std::min(lo, double(depth.data<float>()[j])), hi = std::max(hi, double(depth.data<float>()[j]));
+    const std::string stem = (fs::path(output_dir) / fs::path(images[i]).stem()).string();
+    write_depth_png(stem + "_depth.png", depth);
+    if (write_npy) mondi::save_npy(stem + "_depth.npy", depth);
+    const double clo = color_range.empty() ? lo : color_range[0], chi = color_range.empty() ? std::max(hi, lo + 1e-6) : color_range[1];
+    write_png8(stem + "_depth_color.png", colorize(depth, clo, chi, nullptr, true));
+    if (ply) write_ply(stem + ".ply", depth, rgb, K);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("[%zu/%zu] %s: %lldx%lld, %lld sparse points, depth [%.3f, %.3f] m, colour range [%.3f, %.3f] m, %.2f s\n",
+                i + 1, images.size(), images[i].c_str(), (long long)H, (long long)W, (long long)n_points, lo, hi, clo,
+                chi, secs);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+cli::Register reg{"infer", "dense depth (PNG, colour PNG, PLY) from image + sparse depth + K with a checkpoint", run};
+
+}  // namespace
