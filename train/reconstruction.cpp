@@ -11,10 +11,10 @@ Var reconstruct_temporal(const Var& depth, const Tensor& source_image, const Ten
 
 Var reconstruct_stereo(const Var& depth, const Tensor& stereo_image, const Tensor& focal_baseline) {
   const int64_t N = focal_baseline.dim(0);
-  Tensor fb = Tensor::empty({N});
-  for (int64_t n = 0; n < N; ++n)
-    fb.data<float>()[n] = focal_baseline.data<float>()[2 * n] * focal_baseline.data<float>()[2 * n + 1];
-  Var coords = stereo_coords(depth, fb);
+  const Tensor fb2 = focal_baseline.to(DType::F64);
+  Tensor fb = Tensor::empty({N}, DType::F64);
+  for (int64_t n = 0; n < N; ++n) fb.data<double>()[n] = fb2.data<double>()[2 * n] * fb2.data<double>()[2 * n + 1];
+  Var coords = stereo_coords(depth, fb.to(depth.dtype()));
   return grid_sample(constant(stereo_image), coords, kernels::Padding::Border);
 }
 
