@@ -1,0 +1,178 @@
+// The training loop end to end on a tiny synthetic dataset (64×96): the loss decreases, a resumed
+// run is bit-identical to a straight one, and 1 and 2 threads give the same bits.
+#include <doctest/doctest.h>
+
+#include <omp.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "engine/png.h"
+#include "model/checkpoint.h"
+#include "train/data/path_list.h"
+#include "train/synth/write_dataset.h"
+#include "train/trainer.h"
+
+using namespace mondi;
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path& dataset_root() {
+  static const fs::path root = [] {
+    fs::path r = fs::temp_directory_path() / "mondi_test_train";
+    fs::remove_all(r);
+    synth::SynthOptions o;
+    o.output_path = r.string();
+    o.seed = 3;
+    o.n_train = 8;
+    o.n_val = 2;
+    o.n_test = 0;
+    o.height = 64;
+    o.width = 96;
+    o.n_points = {60};
+    o.samples_per_sequence = 4;
+    o.progress = false;
+    synth::write_synth_dataset(o);
+    // Two teachers from the ground truth: one 10% too far, one exact but with a wrong block.
+    const auto gt = data::read_path_list((r / "training/void/void_train_ground_truth_60.txt").string());
+    for (int t = 0; t < 2; ++t) {
+      std::vector<std::string> out;
+      for (size_t i = 0; i < gt.paths.size(); ++i) {
+        Tensor d = read_depth_png(gt.paths[i]);
+        float* p = d.data<float>();
+        for (int64_t k = 0; k < d.numel(); ++k) {
+          const int64_t y = k / 96, x = k % 96;
+          if (t == 0) p[k] *= 1.1f;
+          else if (y > 20 && y < 40 && x > 30 && x < 60) p[k] *= 0.6f;
+        }
+        const fs::path f = r / ("teacher" + std::to_string(t)) / (std::to_string(i) + ".png");
+        fs::create_directories(f.parent_path());
+        write_depth_png(f.string(), d);
+        out.push_back(f.string());
+      }
+      data::write_path_list((r / ("teacher" + std::to_string(t) + ".txt")).string(), out);
+    }
+    return r;
+  }();
+  return root;
+}
+
+train::TrainConfig tiny_config(const std::string& out, bool posenet) {
+  const fs::path r = dataset_root();
+  auto list = [&](const char* what) { return (r / ("training/void/void_train_" + std::string(what) + "_60.txt")).string(); };
+  train::TrainConfig c;
+  c.train_data.stream0.image = list("image");
+  c.train_data.stream0.sparse_depth = list("sparse_depth");
+  c.train_data.stream0.ground_truth = list("ground_truth");
+  c.train_data.stream0.intrinsics = list("intrinsics");
+  c.train_data.stream0.pose = list("pose");
+  c.train_data.stream0.teachers = {(r / "teacher0.txt").string(), (r / "teacher1.txt").string()};
+  c.augment = data::AugmentConfig::void_reference();
+  c.augment.crop_height = 64;
+  c.augment.crop_width = 96;
+  c.depth_net = model::DepthNetConfig::student();
+  c.depth_net.min_pool_sizes = {5, 7};
+  c.depth_net.max_pool_sizes = {9};
+  c.use_given_pose = !posenet;
+  c.n_batch = 2;
+  c.lr_depth = train::PiecewiseSchedule({2e-4}, {100}, "lr");
+  c.lr_pose = c.lr_depth;
+  c.checkpoint_path = (fs::temp_directory_path() / "mondi_test_train_runs" / out).string();
+  fs::remove_all(c.checkpoint_path);
+  c.n_checkpoint = 1000;
+  c.n_summary = 0;
+  c.quiet = true;
+  c.seed = 5;
+  return c;
+}
+
+std::vector<float> params_of(train::Trainer& t) {
+  const Tensor& v = t.depth_net().params().values();
+  return std::vector<float>(v.data<float>(), v.data<float>() + v.numel());
+}
+
+std::vector<double> column(const std::string& csv, int col) {
+  std::ifstream f(csv);
+  std::string line;
+  std::getline(f, line);
+  std::vector<double> v;
+  while (std::getline(f, line)) {
+    size_t pos = 0;
+    for (int c = 0; c < col; ++c) pos = line.find(',', pos) + 1;
+    v.push_back(std::stod(line.substr(pos)));
+  }
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("a tiny monitored-distillation run lowers its loss and writes logs and checkpoints") {
+  train::TrainConfig c = tiny_config("decrease", false);
+  c.max_steps = 40;
+  train::Trainer t(c);
+  t.run();
+  const auto loss = column(c.checkpoint_path + "/train_log.csv", 2);
+  REQUIRE(loss.size() == 40);
+  double first = 0, last = 0;
+  for (int i = 0; i < 8; ++i) {
+    first += loss[i] / 8;
+    last += loss[32 + i] / 8;
+  }
+  MESSAGE("mean loss of steps 1-8: " << first << ", of steps 33-40: " << last);
+  CHECK(last < 0.8 * first);
+  CHECK(fs::exists(c.checkpoint_path + "/last.mondi"));
+  CHECK(model::load_checkpoint(c.checkpoint_path + "/last.mondi").meta.at("step") == "40");
+}
+
+TEST_CASE("resume continues bit-exactly: 2N straight steps equal N + resume + N") {
+  const int n = 3;
+  train::TrainConfig a = tiny_config("straight", true);
+  a.max_steps = 2 * n;
+  train::Trainer ta(a);
+  ta.run();
+  train::TrainConfig b = tiny_config("resumed", true);
+  b.max_steps = n;
+  { train::Trainer tb(b); tb.run(); }
+  train::TrainConfig b2 = b;
+  b2.max_steps = 2 * n;
+  b2.resume_path = b.checkpoint_path + "/last.mondi";
+  train::Trainer tb2(b2);
+  CHECK(tb2.step() == n);
+  tb2.run();
+  const auto pa = params_of(ta), pb = params_of(tb2);
+  REQUIRE(pa.size() == pb.size());
+  CHECK(std::memcmp(pa.data(), pb.data(), pa.size() * sizeof(float)) == 0);
+  const Tensor& qa = ta.pose_net()->params().values();
+  const Tensor& qb = tb2.pose_net()->params().values();
+  CHECK(std::memcmp(qa.raw(), qb.raw(), qa.bytes()) == 0);
+}
+
+TEST_CASE("1 and 2 threads give bit-identical training") {
+  const int saved = omp_get_max_threads();
+  std::vector<float> p[2];
+  for (int k = 0; k < 2; ++k) {
+    omp_set_num_threads(k + 1);
+    train::TrainConfig c = tiny_config("threads" + std::to_string(k), true);
+    c.max_steps = 3;
+    train::Trainer t(c);
+    t.run();
+    p[k] = params_of(t);
+  }
+  omp_set_num_threads(saved);
+  CHECK(std::memcmp(p[0].data(), p[1].data(), p[0].size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("bad configurations fail with messages naming the flag") {
+  train::TrainConfig c = tiny_config("bad", false);
+  c.train_data.stream0.teachers.clear();
+  CHECK_THROWS_WITH_AS(train::Trainer{c}, doctest::Contains("--train_teacher_output0_paths"), std::invalid_argument);
+  c = tiny_config("bad", false);
+  c.train_data.stream0.pose.clear();
+  CHECK_THROWS_WITH_AS(train::Trainer{c}, doctest::Contains("--train_pose0_path"), std::invalid_argument);
+  c = tiny_config("bad", false);
+  c.stereo = true;
+  CHECK_THROWS_WITH_AS(train::Trainer{c}, doctest::Contains("stereo"), std::invalid_argument);
+}
