@@ -1,0 +1,272 @@
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "data_fixture.h"
+#include "engine/png.h"
+#include "train/data/corner_points.h"
+#include "train/data/dataset.h"
+#include "train/data/import_rgbd.h"
+
+using namespace mondi;
+using namespace mondi::data;
+using namespace mondi::data::testing;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kShared = std::string(MONDI_SHARED_DIR) + "/data";
+
+bool have(const std::string& sub) {
+  if (fs::exists(kShared + "/" + sub)) return true;
+  MESSAGE("skipping: shared RGB-D sample " << kShared << "/" << sub << " is absent");
+  return false;
+}
+
+int64_t count_files(const fs::path& dir) {
+  int64_t n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+int64_t nonzeros(const Tensor& t) {
+  int64_t n = 0;
+  for (double v : t.to_vector()) n += v > 0;
+  return n;
+}
+
+Mat4 read_c2w(const std::string& path) {
+  std::ifstream f(path);
+  Mat4 T{};
+  for (auto& x : T) f >> x;
+  return T;
+}
+
+// Mean |I_src(π(K T K⁻¹ d x)) − I_t(x)| (grey, nearest neighbour) over pixels with depth that land inside.
+double warp_error(const Tensor& img_t, const Tensor& img_src, const Tensor& depth_t, const Mat3& K, const Mat4& T) {
+  const int64_t H = img_t.dim(0), W = img_t.dim(1);
+  double sum = 0;
+  int64_t n = 0;
+  auto grey = [](const Tensor& im, int64_t y, int64_t x) {
+    const float* p = im.data<float>() + (y * im.dim(1) + x) * 3;
+    return 0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2];
+  };
+  for (int64_t y = 0; y < H; y += 2)
+    for (int64_t x = 0; x < W; x += 2) {
+      const double d = depth_t.data<float>()[y * W + x];
+      if (!(d > 0)) continue;
+      const double X = (double(x) - K[2]) / K[0] * d, Y = (double(y) - K[5]) / K[4] * d, Z = d;
+      const double Xs = T[0] * X + T[1] * Y + T[2] * Z + T[3], Ys = T[4] * X + T[5] * Y + T[6] * Z + T[7],
+                   Zs = T[8] * X + T[9] * Y + T[10] * Z + T[11];
+      if (Zs <= 0) continue;
+      const int64_t u = std::lround(K[0] * Xs / Zs + K[2]), v = std::lround(K[4] * Ys / Zs + K[5]);
+      if (u < 0 || v < 0 || u >= W || v >= H) continue;
+      sum += std::abs(grey(img_src, v, u) - grey(img_t, y, x));
+      ++n;
+    }
+  return sum / double(n);
+}
+
+}  // namespace
+
+TEST_CASE("corner sparse depth: exact count, only valid pixels, corners of a checkerboard first") {
+  const int64_t H = 40, W = 48;
+  Tensor img = Tensor::empty({H, W, 3});
+  for (int64_t y = 0; y < H; ++y)
+    for (int64_t x = 0; x < W; ++x)
+      for (int c = 0; c < 3; ++c) img.data<float>()[(y * W + x) * 3 + c] = ((y / 8 + x / 8) % 2) ? 200.0f : 30.0f;
+  Tensor depth = Tensor::full({H, W}, 2.0);
+  for (int64_t x = 0; x < W; ++x) depth.data<float>()[x] = 0;  // first row invalid
+  Tensor sp = corner_sparse_depth(img, depth, 20, 4);
+  CHECK(nonzeros(sp) == 20);
+  int near_corner = 0;
+  for (int64_t y = 0; y < H; ++y)
+    for (int64_t x = 0; x < W; ++x)
+      if (sp.at({y, x}) > 0) {
+        CHECK(sp.at({y, x}) == 2.0);
+        CHECK(y > 0);
+        const int64_t dy = std::min(y % 8, 8 - y % 8), dx = std::min(x % 8, 8 - x % 8);
+        near_corner += dy <= 1 && dx <= 1;
+      }
+  CHECK(near_corner == 20);  // 4x5 interior checker corners ≥ 4 px apart fill the 20 points
+  CHECK(nonzeros(corner_sparse_depth(img, depth, 5000, 4)) == H * W - W);  // capped at the valid pixels
+  CHECK(corner_sparse_depth(img, depth, 20, 4).to_vector() == sp.to_vector());  // deterministic
+}
+
+TEST_CASE("import-rgbd on the SUN3D sample: files, K, poses, loadable as a dataset") {
+  if (!have("sun3d-studyroom")) return;
+  auto out = temp_folder("import_sun3d");
+  ImportOptions o;
+  o.input = kShared + "/sun3d-studyroom";
+  o.output = out.string();
+  ImportResult r = import_rgbd(o);
+  CHECK(r.sequence.format == "sun3d");
+  CHECK(r.sequence.frames.size() == 5);
+  CHECK(r.n_triplets == 1);  // only 000001 has both neighbours (000000, 000002)
+  CHECK(r.n_singles == 4);
+  CHECK(r.wrote_poses);
+  const fs::path base = out / "data" / "sun3d-studyroom";
+  CHECK(count_files(base / "image") == 1);
+  CHECK(count_files(base / "image_single") == 4);
+  CHECK(count_files(base / "ground_truth") == 5);
+  CHECK(count_files(base / "sparse_depth") == 5);
+  CHECK(count_files(base / "validity_map") == 5);
+  CHECK(count_files(base / "pose") == 1);
+  CHECK(r.lists.size() == 11);
+  Mat3 K = read_intrinsics((base / "K.npy").string());
+  CHECK(K[0] == doctest::Approx(570.342205));
+  CHECK(K[2] == 320.0);
+  CHECK(K[5] == 240.0);
+  CHECK(read_intrinsics((base / "K.txt").string())[4] == doctest::Approx(570.342205).epsilon(1e-12));
+
+  // Ground truth = raw mm / 1000 on the 1/256 m grid; sparse points = ground truth at ~0.5% of pixels.
+  Image16 raw = read_png16(kShared + "/sun3d-studyroom/frame-000001.depth.png");
+  Tensor gt = read_depth((base / "ground_truth/frame-000001.png").string());
+  for (std::size_t i = 0; i < raw.px.size(); i += 97)
+    CHECK(double(gt.data<float>()[i]) == std::floor(raw.px[i] / 1000.0 * 256.0) / 256.0);
+
+  DatasetConfig dc;
+  dc.root = out.string();
+  dc.stream0.image = (out / "train_image.txt").string();
+  dc.stream0.sparse_depth = (out / "train_sparse_depth.txt").string();
+  dc.stream0.ground_truth = (out / "train_ground_truth.txt").string();
+  dc.stream0.intrinsics = (out / "train_intrinsics.txt").string();
+  dc.stream0.validity_map = (out / "train_validity_map.txt").string();
+  dc.stream0.pose = (out / "train_pose.txt").string();
+  dc.load_validity_maps = true;
+  Dataset ds(dc);
+  REQUIRE(ds.size() == 1);
+  Sample s = ds.load(0);
+  CHECK(s.height() == 480);
+  CHECK(s.width() == 640);
+  CHECK(nonzeros(s.sparse_depth) == 1536);  // round(0.005 · 640 · 480)
+  CHECK(s.validity.to_vector() == validity_from_depth(s.sparse_depth).to_vector());
+  for (int64_t i = 0; i < s.sparse_depth.numel(); ++i)
+    if (s.sparse_depth.data<float>()[i] > 0) CHECK(s.sparse_depth.data<float>()[i] == s.ground_truth.data<float>()[i]);
+  CHECK(s.image.to_vector() == read_image(kShared + "/sun3d-studyroom/frame-000001.color.png").to_vector());
+  CHECK(s.image_prev.to_vector() == read_image(kShared + "/sun3d-studyroom/frame-000000.color.png").to_vector());
+  CHECK(s.image_next.to_vector() == read_image(kShared + "/sun3d-studyroom/frame-000002.color.png").to_vector());
+
+  // Pose round trip: T_{1->0} = inv(T_0) T_1 from the camera-to-world files, and T_{1->0} inv(T_{1->2}) = T_{2->0}.
+  REQUIRE(s.has_pose);
+  Mat4 c0 = read_c2w(kShared + "/sun3d-studyroom/frame-000000.pose.txt");
+  Mat4 c1 = read_c2w(kShared + "/sun3d-studyroom/frame-000001.pose.txt");
+  Mat4 c2 = read_c2w(kShared + "/sun3d-studyroom/frame-000002.pose.txt");
+  Mat4 want_prev = mat4_mul(mat4_rigid_inverse(c0), c1), want_next = mat4_mul(mat4_rigid_inverse(c2), c1);
+  for (int i = 0; i < 16; ++i) {
+    CHECK(s.T_to_prev[std::size_t(i)] == doctest::Approx(want_prev[std::size_t(i)]).epsilon(1e-12));
+    CHECK(s.T_to_next[std::size_t(i)] == doctest::Approx(want_next[std::size_t(i)]).epsilon(1e-12));
+  }
+  Mat4 t20 = mat4_mul(s.T_to_prev, mat4_rigid_inverse(s.T_to_next)), want20 = mat4_mul(mat4_rigid_inverse(c0), c2);
+  for (int i = 0; i < 16; ++i) CHECK(t20[std::size_t(i)] == doctest::Approx(want20[std::size_t(i)]).epsilon(1e-5));
+  const double baseline = std::hypot(s.T_to_prev[3], s.T_to_prev[7], s.T_to_prev[11]);
+  CHECK(baseline > 0.005);  // README: about 1.5 cm per frame
+  CHECK(baseline < 0.05);
+  // The convention (points of camera t into camera t-1) makes the warp photometrically consistent:
+  // the true pose beats both the identity and the inverted pose.
+  const double e_true = warp_error(s.image, s.image_prev, s.ground_truth, s.K, s.T_to_prev);
+  const double e_id = warp_error(s.image, s.image_prev, s.ground_truth, s.K, mat4_identity());
+  const double e_inv = warp_error(s.image, s.image_prev, s.ground_truth, s.K, mat4_rigid_inverse(s.T_to_prev));
+  MESSAGE("warp error t-1 -> t (grey levels): true pose " << e_true << ", identity " << e_id << ", inverted " << e_inv);
+  CHECK(e_true < e_id);
+  CHECK(e_true < e_inv);
+
+  DatasetConfig tc;
+  tc.root = out.string();
+  tc.triplets = false;
+  tc.stream0.image = (out / "test_image.txt").string();
+  tc.stream0.sparse_depth = (out / "test_sparse_depth.txt").string();
+  tc.stream0.ground_truth = (out / "test_ground_truth.txt").string();
+  tc.stream0.intrinsics = (out / "test_intrinsics.txt").string();
+  Dataset test(tc);
+  CHECK(test.size() == 4);
+  CHECK_FALSE(test.load(3).has_triplet());
+  fs::remove_all(out);
+}
+
+TEST_CASE("import-rgbd on the TUM sample (plain N.png / N_depth.png, intrinsics from flags)") {
+  if (!have("tum-fr2-desk")) return;
+  auto out = temp_folder("import_tum");
+  ImportOptions o;
+  o.input = kShared + "/tum-fr2-desk";
+  o.output = out.string();
+  std::string e = error_of([&] { import_rgbd(o); });
+  CHECK(e.find("no camera-intrinsics.txt") != std::string::npos);
+  CHECK(e.find("tum-fr2-desk") != std::string::npos);
+  o.K = Mat3{520.9, 0, 325.1, 0, 521.0, 249.7, 0, 0, 1};
+  o.n_points = 500;
+  ImportResult r = import_rgbd(o);
+  CHECK(r.sequence.format == "plain");
+  CHECK(r.sequence.depth_scale == 5000);
+  CHECK(r.n_triplets == 0);  // frames 1 and 2 only: no frame has both neighbours
+  CHECK(r.n_singles == 2);
+  CHECK_FALSE(r.wrote_poses);
+  CHECK(r.lists.size() == 5);
+  CHECK_FALSE(fs::exists(out / "train_image.txt"));
+  const fs::path base = out / "data" / "tum-fr2-desk";
+  CHECK(count_files(base / "image_single") == 2);
+  CHECK(read_intrinsics((base / "K.txt").string()) == *o.K);
+  Image16 raw = read_png16(kShared + "/tum-fr2-desk/2_depth.png");
+  Tensor gt = read_depth((base / "ground_truth/2.png").string());
+  for (std::size_t i = 0; i < raw.px.size(); i += 89)
+    CHECK(double(gt.data<float>()[i]) == std::floor(raw.px[i] / 5000.0 * 256.0) / 256.0);
+  CHECK(nonzeros(read_depth((base / "sparse_depth/2.png").string())) == 500);
+  fs::remove_all(out);
+}
+
+TEST_CASE("import-rgbd: a TUM folder with rgb.txt, depth.txt and groundtruth.txt") {
+  auto in = temp_folder("import_tum_txt_in"), out = temp_folder("import_tum_txt_out");
+  fs::create_directories(in / "rgb");
+  fs::create_directories(in / "depth");
+  std::ofstream rgb(in / "rgb.txt"), dep(in / "depth.txt"), gt(in / "groundtruth.txt");
+  rgb << "# timestamp filename\n";
+  dep << "# timestamp filename\n";
+  gt << "# timestamp tx ty tz qx qy qz qw\n";
+  for (int k = 0; k < 4; ++k) {
+    const double t = 100.0 + 0.033 * k;
+    write_image((in / ("rgb/" + std::to_string(k) + ".png")).string(), test_image(12, 16, uint64_t(k)));
+    Tensor d = Tensor::full({12, 16}, 1.0 + 0.1 * k);
+    write_depth_png((in / ("depth/" + std::to_string(k) + ".png")).string(), d, 5000.0);
+    char line[128];
+    std::snprintf(line, sizeof line, "%.6f rgb/%d.png\n", t, k);
+    rgb << line;
+    std::snprintf(line, sizeof line, "%.6f depth/%d.png\n", t + 0.004, k);
+    dep << line;
+    std::snprintf(line, sizeof line, "%.6f %.3f 0 0 0 0 0 1\n", t - 0.002, 0.1 * k);
+    gt << line;
+  }
+  rgb.close(), dep.close(), gt.close();
+  ImportOptions o;
+  o.input = in.string();
+  o.output = out.string();
+  o.K = Mat3{20, 0, 8, 0, 20, 6, 0, 0, 1};
+  o.n_points = 10;
+  ImportResult r = import_rgbd(o);
+  CHECK(r.sequence.format == "tum");
+  CHECK(r.sequence.frames.size() == 4);
+  CHECK(r.n_triplets == 2);
+  CHECK(r.n_singles == 2);
+  REQUIRE(r.wrote_poses);
+  RelativePoses p = read_pose_file((out / "data" / in.filename() / "pose" / "100.033000.txt").string());
+  CHECK(p.to_prev[3] == doctest::Approx(0.1));   // camera moves +x 0.1 m per frame: X_{t-1} = X_t + 0.1
+  CHECK(p.to_next[3] == doctest::Approx(-0.1));
+  Tensor g = read_depth((out / "data" / in.filename() / "ground_truth" / "100.033000.png").string());
+  CHECK(g.at({3, 4}) == std::floor(1.1 * 256) / 256);
+  fs::remove_all(in);
+  fs::remove_all(out);
+}
+
+TEST_CASE("import-rgbd errors name the folder") {
+  ImportOptions o;
+  o.input = "/nonexistent/folder";
+  o.output = "/tmp/x";
+  CHECK(error_of([&] { import_rgbd(o); }) == "import-rgbd: /nonexistent/folder: not a folder");
+  auto empty = temp_folder("import_empty");
+  o.input = empty.string();
+  CHECK(error_of([&] { import_rgbd(o); }).find("no known layout") != std::string::npos);
+  o.format = "nope";
+  CHECK(error_of([&] { import_rgbd(o); }).find("--format must be") != std::string::npos);
+  fs::remove_all(empty);
+}

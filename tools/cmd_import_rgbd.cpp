@@ -1,0 +1,80 @@
+// `mondi import-rgbd`: converts a TUM / SUN3D (3DMatch) / plain RGB-D folder into the VOID layout
+// (train/data/import_rgbd.h).
+#include <cstdio>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "tools/command.h"
+#include "tools/flags.h"
+#include "train/data/import_rgbd.h"
+
+namespace {
+
+int run(const std::vector<std::string>& args) {
+  mondi::cli::Flags f("mondi import-rgbd",
+                      "Converts an RGB-D sequence into the VOID layout: image triplets [t-d | t | t+d] where both\n"
+                      "neighbours exist (train_*.txt), single frames otherwise (test_*.txt), VIO-like sparse depth at\n"
+                      "image corners, the dense depth as ground truth, K.npy/K.txt, relative poses when the input has\n"
+                      "camera poses (train_pose.txt). Layouts: tum (rgb.txt, depth.txt, groundtruth.txt), sun3d\n"
+                      "(frame-N.color.png, frame-N.depth.png, frame-N.pose.txt, camera-intrinsics.txt), plain\n"
+                      "(N.png, N_depth.png). List paths are relative to --output (use it as the dataset root).");
+  mondi::data::ImportOptions o;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::string intrinsics;
+  bool quiet = false;
+  f.add_string("--input", "RGB-D folder", &o.input, "", true);
+  f.add_string("--output", "output folder (created if missing)", &o.output, "", true);
+  f.add_string("--format", "auto, tum, sun3d or plain", &o.format, "auto");
+  f.add_string("--sequence", "sequence name under data/ (default: the input folder's name)", &o.sequence, "");
+  f.add_int("--delta", "neighbour distance in frames for triplets (VOID uses 10 at 30 Hz)", &o.delta, 1);
+  f.add_int("--n_points", "sparse points per frame (0: --density of the pixels)", &o.n_points, 0);
+  f.add_double("--density", "fraction of pixels with a sparse point when --n_points is 0", &o.density, 0.005);
+  f.add_int("--min_distance", "minimum distance between chosen corners in pixels", &o.min_distance, 4);
+  f.add_double("--depth_scale", "raw depth value / scale = metres (0: tum/plain 5000, sun3d 1000)", &o.depth_scale, 0);
+  f.add_string("--intrinsics", "3x3 K file (.txt with 9 numbers or .npy), overrides camera-intrinsics.txt", &intrinsics, "");
+  f.add_double("--fx", "focal length x (with --fy --cx --cy, overrides camera-intrinsics.txt)", &fx, 0);
+  f.add_double("--fy", "focal length y", &fy, 0);
+  f.add_double("--cx", "principal point x", &cx, 0);
+  f.add_double("--cy", "principal point y", &cy, 0);
+  f.add_double("--max_time_diff", "tum: largest rgb/depth/pose timestamp difference in seconds", &o.max_time_diff, 0.02);
+  f.add_string("--singles", "which frames become single-frame samples: unpaired, all or none", &o.singles, "unpaired");
+  f.add_bool("--quiet", "no summary output", &quiet, false);
+  if (!f.parse(args)) return f.exit_code();
+  const bool any_k = f.was_set("--fx") || f.was_set("--fy") || f.was_set("--cx") || f.was_set("--cy");
+  if (any_k) {
+    if (!(fx > 0 && fy > 0) || !f.was_set("--cx") || !f.was_set("--cy")) {
+      std::fprintf(stderr, "mondi import-rgbd: --fx, --fy (> 0), --cx and --cy must be given together\n");
+      return 2;
+    }
+    if (!intrinsics.empty()) {
+      std::fprintf(stderr, "mondi import-rgbd: give either --intrinsics or --fx/--fy/--cx/--cy, not both\n");
+      return 2;
+    }
+    o.K = mondi::data::Mat3{fx, 0, cx, 0, fy, cy, 0, 0, 1};
+  } else if (!intrinsics.empty()) {
+    o.K = mondi::data::read_intrinsics(intrinsics);
+  }
+  mondi::data::ImportResult r;
+  try {
+    r = mondi::data::import_rgbd(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mondi %s\n", e.what());  // library messages start with "import-rgbd: "
+    return 1;
+  }
+  if (!quiet) {
+    const auto& K = r.sequence.K;
+    std::printf("import-rgbd: %s layout, %zu frames, depth scale %g -> %s\n", r.sequence.format.c_str(),
+                r.sequence.frames.size(), r.sequence.depth_scale, o.output.c_str());
+    std::printf("  %lld triplets, %lld single frames, %.1f sparse points per frame, poses %s\n",
+                (long long)r.n_triplets, (long long)r.n_singles,
+                double(r.n_points_total) / double(r.sequence.frames.size()), r.wrote_poses ? "written" : "not available");
+    std::printf("  K = [%g 0 %g; 0 %g %g; 0 0 1]\n", K[0], K[2], K[4], K[5]);
+    for (const auto& l : r.lists) std::printf("  %s\n", l.c_str());
+  }
+  return 0;
+}
+
+mondi::cli::Register reg{"import-rgbd", "convert a TUM / SUN3D / plain RGB-D folder into the VOID layout", run};
+
+}  // namespace

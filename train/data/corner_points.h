@@ -1,0 +1,18 @@
+#pragma once
+// VIO-like sparse depth for RGB-D captures: the depth at image corners, as a visual-inertial tracker
+// would keep them. Corner score = Shi–Tomasi λ_min of the structure tensor
+//   M = Σ_{5×5 window} w [gx², gx·gy; gx·gy, gy²] = [a b; b c],  λ_min = (a+c)/2 − sqrt(((a−c)/2)² + b²),
+// w = binomial (1 4 6 4 1)ᵀ(1 4 6 4 1)/256 (a Gaussian-like window keeps maxima centred on corners),
+// with central-difference gradients of the grey image 0.299R + 0.587G + 0.114B. Candidates are 3×3
+// local maxima with λ_min > 0 and valid depth, taken greedily by decreasing score (ties: lower pixel
+// index) at least `min_distance` px apart; if that leaves fewer than n points, the remaining
+// candidates (then any valid pixels, by score) fill up to n. Deterministic.
+#include "engine/tensor.h"
+
+namespace mondi::data {
+
+// image [H][W][3] 0..255, depth [H][W] metres; returns [H][W] with exactly
+// min(n_points, #valid pixels) non-zero entries holding the depth there.
+Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, int n_points, int min_distance = 4);
+
+}  // namespace mondi::data

@@ -1,0 +1,285 @@
+#include "train/data/import_rgbd.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <stdexcept>
+
+#include "engine/png.h"
+#include "train/data/corner_points.h"
+#include "train/data/path_list.h"
+
+namespace mondi::data {
+namespace fs = std::filesystem;
+namespace {
+
+std::runtime_error import_error(const std::string& what) { return std::runtime_error("import-rgbd: " + what); }
+
+struct Stamped {
+  double t;
+  std::vector<std::string> fields;
+  int line;
+};
+
+std::vector<Stamped> read_stamped(const fs::path& file, std::size_t min_fields) {
+  std::ifstream f(file);
+  if (!f) throw import_error(file.string() + ": cannot open file");
+  std::vector<Stamped> out;
+  std::string line;
+  int n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    auto b = line.find_first_not_of(" \t");
+    if (b == std::string::npos || line[b] == '#') continue;
+    std::istringstream ss(line);
+    Stamped s;
+    s.line = n;
+    std::string tok;
+    while (ss >> tok) s.fields.push_back(tok);
+    if (s.fields.size() < min_fields)
+      throw import_error(file.string() + ":" + std::to_string(n) + ": expected " + std::to_string(min_fields) +
+                         " fields, found " + std::to_string(s.fields.size()));
+    try {
+      s.t = std::stod(s.fields[0]);
+    } catch (const std::exception&) {
+      throw import_error(file.string() + ":" + std::to_string(n) + ": bad timestamp '" + s.fields[0] + "'");
+    }
+    out.push_back(std::move(s));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Stamped& a, const Stamped& b) { return a.t < b.t; });
+  return out;
+}
+
+// Index of the entry nearest to t within max_dt, or -1.
+int64_t nearest(const std::vector<Stamped>& v, double t, double max_dt) {
+  auto it = std::lower_bound(v.begin(), v.end(), t, [](const Stamped& s, double x) { return s.t < x; });
+  int64_t best = -1;
+  double best_dt = max_dt;
+  for (auto c : {it, it == v.begin() ? it : it - 1}) {
+    if (c == v.end()) continue;
+    double dt = std::abs(c->t - t);
+    if (dt <= best_dt) best_dt = dt, best = int64_t(c - v.begin());
+  }
+  return best;
+}
+
+Mat4 pose_from_tum(const std::vector<std::string>& f, const std::string& where) {
+  double v[7];
+  try {
+    for (int i = 0; i < 7; ++i) v[i] = std::stod(f[std::size_t(1 + i)]);
+  } catch (const std::exception&) {
+    throw import_error(where + ": malformed pose");
+  }
+  double tx = v[0], ty = v[1], tz = v[2], qx = v[3], qy = v[4], qz = v[5], qw = v[6];
+  const double n = std::sqrt(qx * qx + qy * qy + qz * qz + qw * qw);
+  if (!(n > 0)) throw import_error(where + ": zero quaternion");
+  qx /= n, qy /= n, qz /= n, qw /= n;
+  return {1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw),     2 * (qx * qz + qy * qw),     tx,
+          2 * (qx * qy + qz * qw),     1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw),     ty,
+          2 * (qx * qz - qy * qw),     2 * (qy * qz + qx * qw),     1 - 2 * (qx * qx + qy * qy), tz,
+          0, 0, 0, 1};
+}
+
+Mat4 read_mat4(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw import_error(path + ": cannot open file");
+  Mat4 T{};
+  for (int i = 0; i < 16; ++i)
+    if (!(f >> T[std::size_t(i)])) throw import_error(path + ": expected 16 numbers (4x4 camera-to-world pose)");
+  return T;
+}
+
+RgbdSequence scan_tum(const fs::path& dir, const ImportOptions& o) {
+  RgbdSequence s;
+  s.format = "tum";
+  auto rgb = read_stamped(dir / "rgb.txt", 2), depth = read_stamped(dir / "depth.txt", 2);
+  std::vector<Stamped> gt;
+  if (fs::exists(dir / "groundtruth.txt")) gt = read_stamped(dir / "groundtruth.txt", 8);
+  for (const auto& r : rgb) {
+    int64_t d = nearest(depth, r.t, o.max_time_diff);
+    if (d < 0) continue;
+    RgbdFrame f;
+    f.id = int64_t(s.frames.size());
+    f.name = r.fields[0];
+    f.color = (dir / r.fields[1]).string();
+    f.depth = (dir / depth[std::size_t(d)].fields[1]).string();
+    int64_t p = gt.empty() ? -1 : nearest(gt, r.t, o.max_time_diff);
+    if (p >= 0) {
+      f.has_pose = true;
+      f.camera_to_world = pose_from_tum(gt[std::size_t(p)].fields,
+                                        (dir / "groundtruth.txt").string() + ":" + std::to_string(gt[std::size_t(p)].line));
+    }
+    s.frames.push_back(f);
+  }
+  s.depth_scale = 5000;
+  return s;
+}
+
+RgbdSequence scan_numbered(const fs::path& dir, bool sun3d) {
+  RgbdSequence s;
+  s.format = sun3d ? "sun3d" : "plain";
+  const std::regex pat = sun3d ? std::regex(R"(frame-(\d+)\.color\.png)") : std::regex(R"((\d+)\.png)");
+  for (const auto& e : fs::directory_iterator(dir)) {
+    std::smatch m;
+    const std::string fn = e.path().filename().string();
+    if (!std::regex_match(fn, m, pat)) continue;
+    RgbdFrame f;
+    f.id = std::stoll(m[1].str());
+    f.name = sun3d ? "frame-" + m[1].str() : m[1].str();
+    f.color = e.path().string();
+    f.depth = (dir / (sun3d ? f.name + ".depth.png" : f.name + "_depth.png")).string();
+    if (!fs::exists(f.depth)) throw import_error(f.color + ": no matching depth image " + f.depth);
+    const std::string pose = (dir / (f.name + ".pose.txt")).string();
+    if (sun3d && fs::exists(pose)) {
+      f.has_pose = true;
+      f.camera_to_world = read_mat4(pose);
+    }
+    s.frames.push_back(f);
+  }
+  std::sort(s.frames.begin(), s.frames.end(), [](const RgbdFrame& a, const RgbdFrame& b) { return a.id < b.id; });
+  for (std::size_t i = 1; i < s.frames.size(); ++i)
+    if (s.frames[i].id == s.frames[i - 1].id)
+      throw import_error(dir.string() + ": two frames with number " + std::to_string(s.frames[i].id) + " (" +
+                         s.frames[i - 1].color + ", " + s.frames[i].color + ")");
+  s.depth_scale = sun3d ? 1000 : 5000;
+  return s;
+}
+
+std::string rel(const fs::path& p, const fs::path& root) { return fs::relative(p, root).generic_string(); }
+
+Tensor read_raw_depth(const std::string& path, double scale) {
+  Tensor d = read_depth_png(path, scale);
+  float* v = d.data<float>();
+  for (int64_t i = 0; i < d.numel(); ++i) v[i] = float(std::floor(double(v[i]) * 256.0) / 256.0);  // storage grid
+  return d;
+}
+
+}  // namespace
+
+RgbdSequence scan_rgbd_folder(const ImportOptions& o) {
+  const fs::path dir(o.input);
+  if (o.input.empty()) throw import_error("no input folder given");
+  if (!fs::is_directory(dir)) throw import_error(o.input + ": not a folder");
+  std::string fmt = o.format;
+  if (fmt == "auto") {
+    bool has_sun3d = false, has_plain = false;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      const std::string fn = e.path().filename().string();
+      has_sun3d |= std::regex_match(fn, std::regex(R"(frame-\d+\.color\.png)"));
+      has_plain |= std::regex_match(fn, std::regex(R"(\d+_depth\.png)"));
+    }
+    fmt = fs::exists(dir / "rgb.txt") && fs::exists(dir / "depth.txt") ? "tum"
+          : has_sun3d                                                   ? "sun3d"
+          : has_plain                                                   ? "plain"
+                                                                        : "";
+    if (fmt.empty())
+      throw import_error(o.input + ": no known layout (rgb.txt + depth.txt, frame-N.color.png, or N.png + N_depth.png)");
+  }
+  RgbdSequence s;
+  if (fmt == "tum") s = scan_tum(dir, o);
+  else if (fmt == "sun3d") s = scan_numbered(dir, true);
+  else if (fmt == "plain") s = scan_numbered(dir, false);
+  else throw import_error("--format must be auto, tum, sun3d or plain (got '" + o.format + "')");
+  if (s.frames.empty()) throw import_error(o.input + ": no frames found (" + fmt + " layout)");
+  if (o.depth_scale > 0) s.depth_scale = o.depth_scale;
+  if (o.K) s.K = *o.K;
+  else if (fs::exists(dir / "camera-intrinsics.txt")) s.K = read_intrinsics((dir / "camera-intrinsics.txt").string());
+  else throw import_error(o.input + ": no camera-intrinsics.txt; give the intrinsics (--fx --fy --cx --cy or --intrinsics)");
+  return s;
+}
+
+ImportResult import_rgbd(const ImportOptions& o) {
+  if (o.output.empty()) throw import_error("no output folder given");
+  if (o.delta < 1) throw import_error("--delta must be >= 1");
+  if (o.singles != "unpaired" && o.singles != "all" && o.singles != "none")
+    throw import_error("--singles must be unpaired, all or none (got '" + o.singles + "')");
+  ImportResult res;
+  res.sequence = scan_rgbd_folder(o);
+  const RgbdSequence& seq = res.sequence;
+  std::string name = o.sequence;
+  if (name.empty()) {
+    fs::path p = fs::path(o.input).lexically_normal();
+    if (p.filename().empty()) p = p.parent_path();
+    name = p.filename().string();
+  }
+  const fs::path root(o.output), base = root / "data" / name;
+  for (const char* sub : {"image", "image_single", "sparse_depth", "validity_map", "ground_truth", "pose"})
+    fs::create_directories(base / sub);
+  write_intrinsics_npy((base / "K.npy").string(), seq.K);
+  write_intrinsics_txt((base / "K.txt").string(), seq.K);
+
+  std::map<int64_t, std::size_t> by_id;
+  for (std::size_t i = 0; i < seq.frames.size(); ++i) by_id[seq.frames[i].id] = i;
+
+  std::vector<std::string> tr_img, tr_sz, tr_val, tr_gt, tr_K, tr_pose, te_img, te_sz, te_val, te_gt, te_K;
+  bool all_triplets_posed = true;
+  int64_t H = -1, W = -1;
+  for (const RgbdFrame& f : seq.frames) {
+    Tensor image = read_image(f.color);
+    Tensor gt = read_raw_depth(f.depth, seq.depth_scale);
+    if (gt.dim(0) != image.dim(0) || gt.dim(1) != image.dim(1))
+      throw import_error(f.depth + " is " + std::to_string(gt.dim(0)) + "x" + std::to_string(gt.dim(1)) + " but " +
+                         f.color + " is " + std::to_string(image.dim(0)) + "x" + std::to_string(image.dim(1)));
+    if (H < 0) H = image.dim(0), W = image.dim(1);
+    if (image.dim(0) != H || image.dim(1) != W)
+      throw import_error(f.color + ": frame size differs from the first frame of the sequence");
+    const int n = o.n_points > 0 ? o.n_points : int(std::lround(o.density * double(H * W)));
+    Tensor sparse = corner_sparse_depth(image, gt, n, o.min_distance);
+    for (double v : sparse.to_vector()) res.n_points_total += v > 0;
+    const std::string fn = f.name + ".png";
+    write_depth((base / "sparse_depth" / fn).string(), sparse);
+    write_validity((base / "validity_map" / fn).string(), validity_from_depth(sparse));
+    write_depth((base / "ground_truth" / fn).string(), gt);
+
+    auto prev = by_id.find(f.id - o.delta), next = by_id.find(f.id + o.delta);
+    const bool triplet = prev != by_id.end() && next != by_id.end();
+    if (triplet) {
+      const RgbdFrame &fp = seq.frames[prev->second], &fn_ = seq.frames[next->second];
+      Tensor ip = read_image(fp.color), in = read_image(fn_.color);
+      write_image_triplet((base / "image" / fn).string(), ip, image, in);
+      tr_img.push_back(rel(base / "image" / fn, root));
+      tr_sz.push_back(rel(base / "sparse_depth" / fn, root));
+      tr_val.push_back(rel(base / "validity_map" / fn, root));
+      tr_gt.push_back(rel(base / "ground_truth" / fn, root));
+      tr_K.push_back(rel(base / "K.npy", root));
+      if (f.has_pose && fp.has_pose && fn_.has_pose) {
+        RelativePoses p;
+        p.to_prev = mat4_mul(mat4_rigid_inverse(fp.camera_to_world), f.camera_to_world);
+        p.to_next = mat4_mul(mat4_rigid_inverse(fn_.camera_to_world), f.camera_to_world);
+        write_pose_file((base / "pose" / (f.name + ".txt")).string(), p);
+        tr_pose.push_back(rel(base / "pose" / (f.name + ".txt"), root));
+      } else {
+        all_triplets_posed = false;
+      }
+      ++res.n_triplets;
+    }
+    if (o.singles == "all" || (o.singles == "unpaired" && !triplet)) {
+      write_image((base / "image_single" / fn).string(), image);
+      te_img.push_back(rel(base / "image_single" / fn, root));
+      te_sz.push_back(rel(base / "sparse_depth" / fn, root));
+      te_val.push_back(rel(base / "validity_map" / fn, root));
+      te_gt.push_back(rel(base / "ground_truth" / fn, root));
+      te_K.push_back(rel(base / "K.npy", root));
+      ++res.n_singles;
+    }
+  }
+  auto list = [&](const std::string& file, const std::vector<std::string>& v) {
+    if (v.empty()) return;
+    write_path_list((root / file).string(), v);
+    res.lists.push_back((root / file).string());
+  };
+  list("train_image.txt", tr_img), list("train_sparse_depth.txt", tr_sz), list("train_validity_map.txt", tr_val);
+  list("train_ground_truth.txt", tr_gt), list("train_intrinsics.txt", tr_K);
+  res.wrote_poses = !tr_img.empty() && all_triplets_posed;
+  if (res.wrote_poses) list("train_pose.txt", tr_pose);
+  list("test_image.txt", te_img), list("test_sparse_depth.txt", te_sz), list("test_validity_map.txt", te_val);
+  list("test_ground_truth.txt", te_gt), list("test_intrinsics.txt", te_K);
+  return res;
+}
+
+}  // namespace mondi::data

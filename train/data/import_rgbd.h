@@ -1,0 +1,67 @@
+#pragma once
+// Converts RGB-D sequences into the VOID layout (reference-spec §6.3) with simulated VIO-like sparse
+// depth (corner_points.h) and the dense depth as ground truth. Input layouts:
+//   tum    rgb.txt, depth.txt ("timestamp path" lines, '#' comments), optional groundtruth.txt
+//          ("timestamp tx ty tz qx qy qz qw", camera-to-world); depth scale 5000; rgb/depth associated by
+//          nearest timestamp within max_time_diff, poses likewise
+//   sun3d  frame-N.color.png, frame-N.depth.png (mm, scale 1000), frame-N.pose.txt (4x4 camera-to-world),
+//          camera-intrinsics.txt (3x3)   [3DMatch / SUN3D]
+//   plain  N.png and N_depth.png (scale 5000 by default), intrinsics from flags or camera-intrinsics.txt
+// Output (paths in lists are relative to `output`, so use it as the dataset root):
+//   data/<seq>/image/<name>.png          triplet [t-δ | t | t+δ] for frames whose neighbours id±δ exist
+//   data/<seq>/image_single/<name>.png   single frames (see `singles`)
+//   data/<seq>/{sparse_depth,validity_map,ground_truth}/<name>.png, data/<seq>/pose/<name>.txt
+//   data/<seq>/K.npy, data/<seq>/K.txt
+//   train_{image,sparse_depth,validity_map,ground_truth,intrinsics[,pose]}.txt   (triplets)
+//   test_{image,sparse_depth,validity_map,ground_truth,intrinsics}.txt           (single frames)
+// Relative poses T_{t->τ} = inv(T_τ) · T_t from the camera-to-world poses (X_τ = T_{t->τ} X_t).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "train/data/formats.h"
+
+namespace mondi::data {
+
+struct ImportOptions {
+  std::string input, output;
+  std::string format = "auto";  // auto | tum | sun3d | plain
+  std::string sequence;         // default: the input folder's name
+  int delta = 1;                // neighbour distance in frames for triplets
+  int n_points = 0;             // sparse points per frame; 0 = round(density · H · W)
+  double density = 0.005;
+  int min_distance = 4;         // px between chosen corners
+  double depth_scale = 0;       // raw value / scale = metres; 0 = the layout's default
+  std::optional<Mat3> K;        // overrides camera-intrinsics.txt
+  double max_time_diff = 0.02;  // s, TUM associations
+  std::string singles = "unpaired";  // unpaired (frames without a triplet) | all | none
+};
+
+struct RgbdFrame {
+  int64_t id = 0;  // frame number (sun3d, plain) or association index (tum)
+  std::string name, color, depth;
+  bool has_pose = false;
+  Mat4 camera_to_world{};
+};
+
+struct RgbdSequence {
+  std::string format;
+  std::vector<RgbdFrame> frames;  // sorted by id
+  Mat3 K{};
+  double depth_scale = 0;
+};
+
+// Scans `options.input` (no image decoding). Errors name the folder or file.
+RgbdSequence scan_rgbd_folder(const ImportOptions& options);
+
+struct ImportResult {
+  RgbdSequence sequence;
+  int64_t n_triplets = 0, n_singles = 0, n_points_total = 0;
+  bool wrote_poses = false;
+  std::vector<std::string> lists;  // list files written
+};
+
+ImportResult import_rgbd(const ImportOptions& options);
+
+}  // namespace mondi::data
