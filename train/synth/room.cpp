@@ -11,7 +11,7 @@ namespace mondi::synth {
 namespace {
 
 constexpr double kPi = 3.141592653589793;
-constexpr double kClearance = 0.45;  // metres between any camera centre and any object
+constexpr double kClearance = 0.3;   // metres between any camera centre and any object
 
 struct Room {
   double hx, hy, height;
@@ -232,10 +232,10 @@ Sequence make_room(const Rng& rng, int n_samples) {
   // The camera wanders around an off-centre spot and looks at a target circling the room's
   // perimeter, so views alternate between close-ups and views across the room.
   Trajectory& tr = seq.trajectory;
-  double ax = room.hx - 1.0, ay = room.hy - 1.0;
-  tr.origin = {d.uniform(-0.4, 0.4) * ax, d.uniform(-0.4, 0.4) * ay, d.uniform(1.1, 1.5)};
-  tr.position_waves = {wave(d, {0.4 * ax, 0, 0}, 0.08, 0.16), wave(d, {0, 0.4 * ay, 0}, 0.07, 0.15),
-                       wave(d, {0, 0, 0.15}, 0.2, 0.4), wave(d, {0.15 * ax, 0.15 * ay, 0}, 0.3, 0.5),
+  double ax = room.hx - 0.7, ay = room.hy - 0.7;
+  tr.origin = {d.uniform(-0.6, 0.6) * ax, d.uniform(-0.6, 0.6) * ay, d.uniform(0.9, 1.5)};
+  tr.position_waves = {wave(d, {0.28 * ax, 0, 0}, 0.1, 0.2), wave(d, {0, 0.28 * ay, 0}, 0.09, 0.18),
+                       wave(d, {0, 0, 0.15}, 0.2, 0.4), wave(d, {0.1 * ax, 0.1 * ay, 0}, 0.3, 0.5),
                        wave(d, random_direction(d) * 0.008, 4.0, 9.0), wave(d, random_direction(d) * 0.006, 4.0, 9.0)};
   tr.look_at = true;
   double omega = d.sign() * d.uniform(0.1, 0.2), phase = d.uniform(0, 2 * kPi);
