@@ -176,6 +176,14 @@ void BM_pool_forward_backward(benchmark::State& state) {
   rates(state, P, 4.0 * 3 * P + 4.0 * 4 * P);
 }
 
+void BM_pool_backward(benchmark::State& state) {
+  Data& d = data();
+  const int s = int(state.range(0));
+  pool2d_forward(PoolKind::Max, N, H, W, 1, s, d.z.data(), d.pooled.data(), d.arg.data());
+  for (auto _ : state) pool2d_backward(N, H, W, 1, s, d.arg.data(), d.dpool.data(), d.dz.data());
+  rates(state, P, 4.0 * 4 * P);
+}
+
 void BM_pool_forward_ref(benchmark::State& state) {
   Data& d = data();
   const int s = int(state.range(0));
@@ -213,6 +221,7 @@ BENCHMARK(BM_pool_forward_backward)
     ->MeasureProcessCPUTime()
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_pool_backward)->ArgNames({"s"})->Arg(15)->Arg(29)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_pool_forward_ref)->ArgNames({"s"})->Arg(15)->Arg(29)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

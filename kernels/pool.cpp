@@ -14,6 +14,7 @@ namespace {
 using fbatch = xsimd::batch<float, xsimd::default_arch>;
 constexpr int kLanes = int(fbatch::size);
 constexpr int kBandRows = 32;
+static_assert(kBandRows % kLanes == 0, "band rows must fill whole vectors");
 constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 // Source index of out-of-image samples: loses every tie against a real pixel (indices < 2^24).
 constexpr float kOutside = 16777216.0f;
@@ -42,20 +43,22 @@ inline fbatch key_of(PoolKind k, fbatch x) {
 
 struct PoolWorkspace {
   std::vector<float> buf;
-  float *hv, *hi, *gv, *gi, *cv, *ci, *col, *lv, *li;
+  // Column pass: suffix bests hv/hi (padded rows × L), running prefix gv/gi (L), band result cv/ci.
+  // Row pass, one channel at a time on the transposed band: tv/ti[j][b] (padded column j, band row b),
+  // suffix bests sv/si of the same shape, and one output column ov/oi.
+  float *hv, *hi, *gv, *gi, *cv, *ci, *col, *tv, *ti, *sv, *si, *ov, *oi;
   PoolWorkspace(int L, int W, int r) {
-    const int Lp = kBandRows + 2 * r, Wp = W + 2 * r;
-    buf.resize(std::size_t(L) * (2 * Lp + 2 + 2 * kBandRows + 1) + 2 * std::size_t(Wp));
+    const std::size_t Lp = kBandRows + 2 * r, Wp = W + 2 * r, R = kBandRows;
+    buf.resize(std::size_t(L) * (2 * Lp + 2 + 2 * R + 1) + 4 * Wp * R + 2 * R);
     float* p = buf.data();
-    hv = p, p += std::size_t(Lp) * L;
-    hi = p, p += std::size_t(Lp) * L;
-    gv = p, p += L;
-    gi = p, p += L;
-    cv = p, p += std::size_t(kBandRows) * L;
-    ci = p, p += std::size_t(kBandRows) * L;
-    col = p, p += L;
-    lv = p, p += Wp;
-    li = p;
+    auto take = [&p](std::size_t n) {
+      float* q = p;
+      p += n;
+      return q;
+    };
+    hv = take(Lp * L), hi = take(Lp * L), gv = take(L), gi = take(L);
+    cv = take(R * L), ci = take(R * L), col = take(L);
+    tv = take(Wp * R), ti = take(Wp * R), sv = take(Wp * R), si = take(Wp * R), ov = take(R), oi = take(R);
   }
 };
 
@@ -148,40 +151,49 @@ void column_pass(PoolKind kind, const float* xn, int H, int W, int L, int r, int
   }
 }
 
-// Row pass over one row of the column-pass result (stride C): out(u) = best over [u − r, u + r] ∩ [0, W).
+// Row pass for channel c of the band (rows 0..bn−1 of cv/ci): out(b, u) = best over columns
+// [u − r, u + r] ∩ [0, W) of band row b. The band is transposed so that the scans along u run on
+// vectors of kBandRows band rows; emit(u, ov, oi) receives the results of column u for all band rows.
 template <class Emit>
-void row_pass(const float* cv, const float* ci, int W, int C, int r, PoolWorkspace& ws, Emit&& emit) {
+void row_pass(int bn, int W, int C, int L, int r, int c, PoolWorkspace& ws, Emit&& emit) {
+  constexpr int R = kBandRows;
   const int s = 2 * r + 1, Wp = W + 2 * r;
-  auto at = [&](int j, float& v, float& ix) {
-    const int u = j - r;
-    if (u < 0 || u >= W) {
-      v = kNegInf, ix = kOutside;
-    } else {
-      v = cv[int64_t(u) * C], ix = ci[int64_t(u) * C];
+  float *tv = ws.tv, *ti = ws.ti, *sv = ws.sv, *si = ws.si;
+  for (int j = 0; j < Wp; ++j)
+    if (j < r || j >= r + W || bn < R)
+      for (int b = 0; b < R; ++b) tv[j * R + b] = kNegInf, ti[j * R + b] = kOutside;
+  for (int b = 0; b < bn; ++b) {
+    const float* rv = ws.cv + int64_t(b) * L + c;
+    const float* ri = ws.ci + int64_t(b) * L + c;
+    for (int u = 0; u < W; ++u) tv[(u + r) * R + b] = rv[int64_t(u) * C], ti[(u + r) * R + b] = ri[int64_t(u) * C];
+  }
+  auto best_of = [](float* dv, float* di, const float* av, const float* ai, const float* bv, const float* bi) {
+    for (int q = 0; q < R; q += kLanes) {
+      fbatch x = fbatch::load_unaligned(av + q), xi = fbatch::load_unaligned(ai + q);
+      fbatch y = fbatch::load_unaligned(bv + q), yi = fbatch::load_unaligned(bi + q);
+      auto m = better(x, xi, y, yi);
+      xsimd::select(m, x, y).store_unaligned(dv + q);
+      xsimd::select(m, xi, yi).store_unaligned(di + q);
     }
   };
   for (int b0 = 0; b0 < Wp; b0 += s) {
     const int e = std::min(b0 + s, Wp) - 1;
-    at(e, ws.lv[e], ws.li[e]);
-    for (int j = e - 1; j >= b0; --j) {
-      float v, ix;
-      at(j, v, ix);
-      if (!better(v, ix, ws.lv[j + 1], ws.li[j + 1])) v = ws.lv[j + 1], ix = ws.li[j + 1];
-      ws.lv[j] = v, ws.li[j] = ix;
-    }
+    std::copy(tv + e * R, tv + (e + 1) * R, sv + e * R);
+    std::copy(ti + e * R, ti + (e + 1) * R, si + e * R);
+    for (int j = e - 1; j >= b0; --j) best_of(sv + j * R, si + j * R, tv + j * R, ti + j * R, sv + (j + 1) * R, si + (j + 1) * R);
   }
-  float gv = kNegInf, gi = kOutside;
+  alignas(64) float gvb[R], gib[R];  // running prefix bests
   for (int j = 0; j < Wp; ++j) {
-    float v, ix;
-    at(j, v, ix);
-    if (j % s != 0 && !better(v, ix, gv, gi)) v = gv, ix = gi;
-    gv = v, gi = ix;
+    if (j % s == 0) {
+      std::copy(tv + j * R, tv + (j + 1) * R, gvb);
+      std::copy(ti + j * R, ti + (j + 1) * R, gib);
+    } else {
+      best_of(gvb, gib, tv + j * R, ti + j * R, gvb, gib);
+    }
     const int u = j - 2 * r;
     if (u >= 0) {
-      if (better(gv, gi, ws.lv[u], ws.li[u]))
-        emit(u, gv, gi);
-      else
-        emit(u, ws.lv[u], ws.li[u]);
+      best_of(ws.ov, ws.oi, gvb, gib, sv + u * R, si + u * R);
+      emit(u, ws.ov, ws.oi);
     }
   }
 }
@@ -202,24 +214,24 @@ void pool2d_forward(PoolKind kind, int N, int H, int W, int C, int s, const floa
       const int n = int(unit / bands), r0 = int(unit % bands) * kBandRows, r1 = std::min(H, r0 + kBandRows);
       const float* xn = x + int64_t(n) * H * L;
       column_pass(kind, xn, H, W, L, r, r0, r1, ws);
-      for (int v = r0; v < r1; ++v) {
-        const int64_t orow = (int64_t(n) * H + v) * L;
-        for (int c = 0; c < C; ++c) {
-          const float* cv = ws.cv + int64_t(v - r0) * L + c;
-          const float* ci = ws.ci + int64_t(v - r0) * L + c;
-          row_pass(cv, ci, W, C, r, ws, [&](int u, float val, float ix) {
-            const int64_t o = orow + int64_t(u) * C + c;
+      const int bn = r1 - r0;
+      float* yb = y + (int64_t(n) * H + r0) * L;
+      int32_t* ab = arg ? arg + (int64_t(n) * H + r0) * L : nullptr;
+      for (int c = 0; c < C; ++c)
+        row_pass(bn, W, C, L, r, c, ws, [&](int u, const float* ov, const float* oi) {
+          const int64_t o = int64_t(u) * C + c;
+          for (int b = 0; b < bn; ++b) {
+            const float val = ov[b];
             if (kind == PoolKind::Max) {
-              y[o] = val;
-              if (arg) arg[o] = int32_t(ix);
+              yb[b * int64_t(L) + o] = val;
+              if (ab) ab[b * int64_t(L) + o] = int32_t(oi[b]);
             } else {
               const bool none = val == kNegInf;
-              y[o] = none ? 0.0f : -val;
-              if (arg) arg[o] = none ? -1 : int32_t(ix);
+              yb[b * int64_t(L) + o] = none ? 0.0f : -val;
+              if (ab) ab[b * int64_t(L) + o] = none ? -1 : int32_t(oi[b]);
             }
-          });
-        }
-      }
+          }
+        });
     }
   }
 }
@@ -238,10 +250,29 @@ void pool2d_backward(int N, int H, int W, int C, int s, const int32_t* arg, cons
       const int n = int(unit / nb), b = phase + 2 * int(unit % nb);
       const int r0 = b * band, r1 = std::min(H, r0 + band);
       float* dxn = dx + int64_t(n) * HW * C;
-      for (int64_t o = int64_t(r0) * W * C; o < int64_t(r1) * W * C; ++o) {
-        const int64_t g = int64_t(n) * HW * C + o;
-        const int32_t a = arg[g];
-        if (a >= 0) dxn[int64_t(a) * C + o % C] += dy[g];
+      const int32_t* an = arg + int64_t(n) * HW * C;
+      const float* dyn = dy + int64_t(n) * HW * C;
+      if (C == 1) {
+        // Neighbouring outputs mostly share their source: sum each run of equal sources in a register
+        // (run order is fixed by the shape), then add it to the source once.
+        int32_t cur = -1;
+        float acc = 0.0f;
+        for (int64_t o = int64_t(r0) * W; o < int64_t(r1) * W; ++o) {
+          const int32_t a = an[o];
+          if (a == cur) {
+            acc += dyn[o];
+          } else {
+            if (cur >= 0) dxn[cur] += acc;
+            cur = a, acc = dyn[o];
+          }
+        }
+        if (cur >= 0) dxn[cur] += acc;
+      } else {
+        for (int64_t p = int64_t(r0) * W; p < int64_t(r1) * W; ++p)
+          for (int c = 0; c < C; ++c) {
+            const int64_t o = p * C + c;
+            if (an[o] >= 0) dxn[int64_t(an[o]) * C + c] += dyn[o];
+          }
       }
     }
   }
