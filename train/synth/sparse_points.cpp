@@ -55,7 +55,7 @@ std::vector<float> vio_sparse_depth(const Frame& frame, int n_points, const Rng&
           if ((dy || dx) && yy >= 0 && yy < H && xx >= 0 && xx < W && score[size_t(yy) * W + xx] > score[i]) peak = false;
         }
       if (peak) corners.push_back({score[i] * jitter, uint32_t(i)});
-      else rest.push_back({std::hypot(gx[i], gy[i]) * jitter + 1e-3 * rng.uniform(N + i), uint32_t(i)});
+      else rest.push_back({rng.uniform(N + i) * (1.0 + std::hypot(gx[i], gy[i]) / 16.0), uint32_t(i)});
     }
   auto by_key = [](const Candidate& a, const Candidate& b) { return a.key > b.key || (a.key == b.key && a.index < b.index); };
   std::sort(corners.begin(), corners.end(), by_key);
@@ -65,24 +65,29 @@ std::vector<float> vio_sparse_depth(const Frame& frame, int n_points, const Rng&
   std::vector<uint8_t> taken(N, 0);
   int count = 0;
   constexpr int kSpacing = 2;
+  auto isolated = [&](uint32_t index, int r) {
+    int y = int(index / W), x = int(index % W);
+    for (int dy = -r; dy <= r; ++dy)
+      for (int dx = -r; dx <= r; ++dx) {
+        int yy = y + dy, xx = x + dx;
+        if (yy >= 0 && yy < H && xx >= 0 && xx < W && taken[size_t(yy) * W + xx]) return false;
+      }
+    return true;
+  };
   for (const Candidate& c : corners) {
     if (count >= n_points) break;
-    int y = int(c.index / W), x = int(c.index % W);
-    bool free = true;
-    for (int dy = -kSpacing; dy <= kSpacing && free; ++dy)
-      for (int dx = -kSpacing; dx <= kSpacing && free; ++dx) {
-        int yy = y + dy, xx = x + dx;
-        if (yy >= 0 && yy < H && xx >= 0 && xx < W && taken[size_t(yy) * W + xx]) free = false;
-      }
-    if (!free) continue;
+    if (!isolated(c.index, kSpacing)) continue;
     taken[c.index] = 1;
     ++count;
   }
-  for (const Candidate& c : rest) {
-    if (count >= n_points) break;
-    if (taken[c.index]) continue;
-    taken[c.index] = 1;
-    ++count;
+  // Top-up: random pixels, favouring gradients, first 1 px apart, then anywhere.
+  for (int spacing : {1, 0}) {
+    for (const Candidate& c : rest) {
+      if (count >= n_points) break;
+      if (taken[c.index] || (spacing && !isolated(c.index, spacing))) continue;
+      taken[c.index] = 1;
+      ++count;
+    }
   }
   for (size_t i = 0; i < N; ++i) {
     if (!taken[i]) continue;

@@ -2,8 +2,8 @@
 // Sparse depth patterns of the synthetic data.
 // * VIO-like (VOID): the n points of frame t a visual-inertial tracker would keep — local maxima of
 //   the Shi–Tomasi corner score λ_min of the 5×5 structure tensor of the grey image, taken greedily in
-//   (randomly perturbed) score order at least 2 px apart, topped up with high-gradient pixels when the
-//   view has too few corners. Depth = ground-truth z (optionally × (1 + σ·N(0,1))).
+//   (randomly perturbed) score order at least 2 px apart, topped up with random pixels (favouring
+//   high gradients, 1 px apart while possible) when the view has too few corners. Depth = ground-truth z (optionally × (1 + σ·N(0,1))).
 // * LiDAR-like (KITTI): a 64-line scanner rigidly mounted 8 cm above and 27 cm behind the camera;
 //   every beam is ray cast into the scene and the hit projected into a camera (nearest z per pixel).
 #include <vector>
