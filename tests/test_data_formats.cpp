@@ -221,3 +221,21 @@ TEST_CASE("dataset errors name the file and the list line") {
   }
   fs::remove_all(s.dir);
 }
+
+TEST_CASE("reference list names") {
+  StreamLists v = void_reference_lists("/repo", "train", 1500, {"kbnet_void", "fusionnet_void"});
+  CHECK(v.image == "/repo/training/void/void_train_image_1500.txt");
+  CHECK(v.intrinsics == "/repo/training/void/void_train_intrinsics_1500.txt");
+  CHECK(v.teachers[1] == "/repo/training/void/void_train_teacher_output_1500-fusionnet_void.txt");
+  CHECK(void_reference_lists("/repo", "test", 500).ground_truth == "/repo/testing/void/void_test_ground_truth_500.txt");
+  CHECK_THROWS_AS(void_reference_lists("/repo", "val", 1500), std::invalid_argument);
+  DatasetConfig k = kitti_reference_train("/r", true, {"nlspn"});
+  CHECK(k.stream0.image == "/r/training/kitti/kitti_train_nonstatic_images_left.txt");
+  REQUIRE(k.stream1);
+  CHECK(k.stream1->focal_length_baseline == "/r/training/kitti/kitti_train_nonstatic_focal_length_baseline_right.txt");
+  CHECK(k.stream1->teachers[0] == "/r/training/kitti/kitti_train_nonstatic_teacher_output_right-nlspn.txt");
+  DatasetConfig kv = kitti_reference_val("/r", {"enet"});
+  CHECK(kv.stream0.sparse_depth == "/r/validation/kitti/kitti_val_sparse_depth.txt");
+  CHECK(kv.stream0.teachers[0] == "/r/validation/kitti/kitti_val_teacher_output-enet.txt");
+  CHECK_FALSE(kv.triplets);
+}

@@ -1,5 +1,6 @@
 #include "train/data/augment.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -38,8 +39,9 @@ Tensor flip_map(const Tensor& t, bool is_image) {  // W axis of [H][W][3] images
 Tensor crop_image(const Tensor& t, int64_t y0, int64_t x0, int64_t H, int64_t W) {  // [Hi][Wi][3]
   const int64_t Wi = t.dim(1);
   Tensor out = Tensor::empty({H, W, 3});
-  for (int64_t y = 0; y < H; ++y)
-    for (int64_t x = 0; x < W * 3; ++x) out.data<float>()[y * W * 3 + x] = t.data<float>()[((y + y0) * Wi + x0) * 3 + x];
+  const float* s = t.data<float>();
+  float* d = out.data<float>();
+  for (int64_t y = 0; y < H; ++y) std::copy_n(s + ((y + y0) * Wi + x0) * 3, W * 3, d + y * W * 3);
   return out;
 }
 
@@ -48,23 +50,23 @@ Tensor crop_maps(const Tensor& t, int64_t y0, int64_t x0, int64_t H, int64_t W) 
   Shape shape = t.shape();
   shape[shape.size() - 2] = H, shape[shape.size() - 1] = W;
   Tensor out = Tensor::empty(shape);
+  const float* s = t.data<float>();
+  float* d = out.data<float>();
   for (int64_t p = 0; p < planes; ++p)
-    for (int64_t y = 0; y < H; ++y)
-      for (int64_t x = 0; x < W; ++x)
-        out.data<float>()[(p * H + y) * W + x] = t.data<float>()[(p * Hi + y + y0) * Wi + x + x0];
+    for (int64_t y = 0; y < H; ++y) std::copy_n(s + (p * Hi + y + y0) * Wi + x0, W, d + (p * H + y) * W);
   return out;
 }
 
 float grey_of(float r, float g, float b) {  // uint8 truncation of the float32 luma
   float l = 0.2989f * r + 0.587f * g;
   l = l + 0.114f * b;
-  return std::trunc(std::fmin(std::fmax(l, 0.0f), 255.0f));
+  return std::trunc(l < 0.0f ? 0.0f : l > 255.0f ? 255.0f : l);
 }
 
 float blend_u8(float f, float x, float cf, float other) {
   float v = f * x;
   v = v + cf * other;
-  return std::trunc(std::fmin(std::fmax(v, 0.0f), 255.0f));
+  return std::trunc(v < 0.0f ? 0.0f : v > 255.0f ? 255.0f : v);
 }
 
 void check_image(const Tensor& image, const char* what) {

@@ -25,6 +25,46 @@ void check_size(const Tensor& map, const Tensor& image, const PathList& list, in
 
 }  // namespace
 
+StreamLists void_reference_lists(const std::string& root, const std::string& split, int density,
+                                 const std::vector<std::string>& teacher_models) {
+  if (split != "train" && split != "test" && split != "unused")
+    throw std::invalid_argument("void_reference_lists: split must be train, test or unused (got '" + split + "')");
+  const std::string d = std::to_string(density);
+  const std::string dir = std::string(split == "train" ? "training" : "testing") + "/void/void_" + split + "_";
+  auto f = [&](const std::string& what) { return resolve_path(root, dir + what + "_" + d + ".txt"); };
+  StreamLists l;
+  l.image = f("image"), l.sparse_depth = f("sparse_depth"), l.validity_map = f("validity_map");
+  l.ground_truth = f("ground_truth"), l.intrinsics = f("intrinsics");
+  for (const auto& m : teacher_models) l.teachers.push_back(resolve_path(root, dir + "teacher_output_" + d + "-" + m + ".txt"));
+  return l;
+}
+
+DatasetConfig kitti_reference_train(const std::string& root, bool nonstatic, const std::vector<std::string>& teacher_models) {
+  const std::string dir = std::string("training/kitti/kitti_train_") + (nonstatic ? "nonstatic_" : "");
+  auto stream = [&](const std::string& side) {
+    auto f = [&](const std::string& what) { return resolve_path(root, dir + what + "_" + side + ".txt"); };
+    StreamLists l;
+    l.image = f("images"), l.sparse_depth = f("sparse_depth"), l.ground_truth = f("ground_truth");
+    l.intrinsics = f("intrinsics"), l.focal_length_baseline = f("focal_length_baseline");
+    for (const auto& m : teacher_models) l.teachers.push_back(resolve_path(root, dir + "teacher_output_" + side + "-" + m + ".txt"));
+    return l;
+  };
+  DatasetConfig c;
+  c.stream0 = stream("left");
+  c.stream1 = stream("right");
+  return c;
+}
+
+DatasetConfig kitti_reference_val(const std::string& root, const std::vector<std::string>& teacher_models) {
+  auto f = [&](const std::string& what) { return resolve_path(root, "validation/kitti/kitti_val_" + what + ".txt"); };
+  DatasetConfig c;
+  c.stream0.image = f("image"), c.stream0.sparse_depth = f("sparse_depth"), c.stream0.ground_truth = f("ground_truth");
+  c.stream0.intrinsics = f("intrinsics");
+  for (const auto& m : teacher_models) c.stream0.teachers.push_back(f("teacher_output-" + m));
+  c.triplets = false;
+  return c;
+}
+
 Dataset::Lists Dataset::read_stream(const StreamLists& s, const char* name) {
   auto req = [&](const std::string& f, const char* what) {
     if (f.empty()) throw std::runtime_error(std::string("dataset ") + name + ": no " + what + " list given");

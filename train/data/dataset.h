@@ -27,6 +27,16 @@ struct DatasetConfig {
   bool check_files_exist = true;       // stat every listed file up front (errors name list and line)
 };
 
+// List files as the reference setup scripts name them (reference-spec §6.3, §6.4), under `root`
+// (the reference repository root). VOID: split = train | test | unused, density = 150 | 500 | 1500.
+StreamLists void_reference_lists(const std::string& root, const std::string& split, int density,
+                                 const std::vector<std::string>& teacher_models = {});
+// KITTI training streams (left = image_02, right = image_03); nonstatic = the static-frame-filtered lists.
+DatasetConfig kitti_reference_train(const std::string& root, bool nonstatic,
+                                    const std::vector<std::string>& teacher_models = {});
+// KITTI validation (val_selection_cropped, single frames).
+DatasetConfig kitti_reference_val(const std::string& root, const std::vector<std::string>& teacher_models = {});
+
 class Dataset {
  public:
   // Reads and cross-checks all lists: required image, sparse depth and intrinsics lists, equal

@@ -135,11 +135,13 @@ Tensor read_validity(const std::string& path) {
   if (png_is_16bit(path)) {
     Image16 img = read_png16(path);
     v = Tensor::empty({img.H, img.W});
-    for (std::size_t i = 0; i < img.px.size(); ++i) v.data<float>()[i] = img.px[i] > 0 ? 1.0f : 0.0f;
+    float* o = v.data<float>();
+    for (std::size_t i = 0; i < img.px.size(); ++i) o[i] = img.px[i] > 0 ? 1.0f : 0.0f;
   } else {
     Image8 img = read_png8(path, 1);
     v = Tensor::empty({img.H, img.W});
-    for (std::size_t i = 0; i < img.px.size(); ++i) v.data<float>()[i] = img.px[i] > 0 ? 1.0f : 0.0f;
+    float* o = v.data<float>();
+    for (std::size_t i = 0; i < img.px.size(); ++i) o[i] = img.px[i] > 0 ? 1.0f : 0.0f;
   }
   return v;
 }
@@ -150,14 +152,17 @@ void write_validity(const std::string& path, const Tensor& validity) {
   Image16 img;
   img.H = int(v.dim(0)), img.W = int(v.dim(1));
   img.px.resize(std::size_t(v.numel()));
-  for (std::size_t i = 0; i < img.px.size(); ++i) img.px[i] = v.data<double>()[i] > 0 ? 256 : 0;
+  const double* z = v.data<double>();
+  for (std::size_t i = 0; i < img.px.size(); ++i) img.px[i] = z[i] > 0 ? 256 : 0;
   write_png16(path, img);
 }
 
 Tensor validity_from_depth(const Tensor& depth) {
   Tensor d = depth.to(DType::F32);
   Tensor v = Tensor::empty(depth.shape());
-  for (int64_t i = 0; i < d.numel(); ++i) v.data<float>()[i] = d.data<float>()[i] > 0 ? 1.0f : 0.0f;
+  const float* z = d.data<float>();
+  float* o = v.data<float>();
+  for (int64_t i = 0; i < d.numel(); ++i) o[i] = z[i] > 0 ? 1.0f : 0.0f;
   return v;
 }
 
