@@ -148,12 +148,12 @@ void grid_sample_backward_ref(const SampleGeom& g, const T* image, const T* coor
 // The image gradient is a scatter: sample t adds to the 2×2 pixels at rows y₀ and y₀+1. To make it
 // deterministic without atomics, the samples of each image are first bucketed by y₀ with a stable
 // counting sort (bucket y₀ lists its samples in increasing index order). Work items are then bands
-// of source rows [r0, r1) of one image; a band walks the buckets y₀ = r0−1 … r1−1 in order and, for
-// each listed sample, adds its north corners to row y₀ if that row is in the band and its south
-// corners to row y₀+1 if that row is in the band. Every pixel of row r thus receives, in this fixed
-// order, the south contributions of bucket r−1 and then the north contributions of bucket r, each in
-// sample order — whatever the band height, the thread count or the schedule. Each band owns its rows,
-// so no two threads ever write the same element.
+// of source rows [r0, r1) of one image (fixed height kBandRows); a band walks the buckets
+// y₀ = r0−1 … r1−1 in order, in chunks of L listed samples, and adds the north corners of a sample to
+// row y₀ if that row is in the band and its south corners to row y₀+1 if that row is in the band
+// (within a chunk corner by corner: nw, ne, sw, se). The order in which any pixel receives its
+// contributions is thus fixed by the coordinates and the shape alone — never by the thread count or
+// the schedule — and each band owns its rows, so no two threads ever write the same element.
 
 namespace {
 
@@ -311,6 +311,21 @@ void forward_rows(const SampleGeom& g, const float* image, const float* coords, 
       load_xy(coords + 2 * t, idx2, xs, ys);
       const VTap v = make_vtap(xs, ys, g);
       float* o = out + t * C;
+#if defined(__AVX512VL__)
+      if (kAvx512 && C == 3) {
+        // Three channels: one masked 128-bit load per corner (no over-read), lane-wise the same arithmetic.
+        alignas(64) int32_t off[4][L];
+        alignas(64) float wt[4][L];
+        for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
+        for (int j = 0; j < L; ++j) {
+          const __m128 a = _mm_mul_ps(_mm_maskz_loadu_ps(7, img + off[0][j]), _mm_set1_ps(wt[0][j]));
+          const __m128 b = _mm_mul_ps(_mm_maskz_loadu_ps(7, img + off[1][j]), _mm_set1_ps(wt[1][j]));
+          const __m128 c = _mm_mul_ps(_mm_maskz_loadu_ps(7, img + off[2][j]), _mm_set1_ps(wt[2][j]));
+          const __m128 d = _mm_mul_ps(_mm_maskz_loadu_ps(7, img + off[3][j]), _mm_set1_ps(wt[3][j]));
+          _mm_mask_storeu_ps(o + 3 * j, 7, _mm_add_ps(_mm_add_ps(_mm_add_ps(a, b), c), d));
+        }
+      } else
+#endif
       if (C <= kGatherChannels) {
         bf acc[kGatherChannels];
         for (int c = 0; c < C; ++c) {
@@ -386,7 +401,7 @@ template <int CT> inline void add_corner(float* dst, float wt, const float* go, 
 }
 
 template <int CT>
-void image_grad(const SampleGeom& g, const float* coords, const float* dout, float* dimage) {
+void image_grad_bucketed(const SampleGeom& g, const float* coords, const float* dout, float* dimage) {
   const int64_t P = int64_t(g.Ho) * g.Wo, S = int64_t(g.H) * g.W * g.C;
   const int B = g.H + 1;  // buckets per image: y₀ + 1 ∈ [0, H]
   static thread_local std::vector<int32_t> order, keys;
@@ -462,27 +477,125 @@ void image_grad(const SampleGeom& g, const float* coords, const float* dout, flo
     for (int64_t i = lo; i < hi; i += L) {
       const int m = int(std::min<int64_t>(L, hi - i));
       alignas(64) int32_t qs[L];
-      for (int j = 0; j < L; ++j) qs[j] = o[i + (j < m ? j : 0)];
-      const bi q = bi::load_aligned(qs);
+      bi q;
+      if (m == L) {
+        q = bi::load_unaligned(o + i);
+        q.store_aligned(qs);
+      } else {
+        for (int j = 0; j < L; ++j) qs[j] = o[i + (j < m ? j : 0)];
+        q = bi::load_aligned(qs);
+      }
       const bi q2 = q * bi(2);
       const VTap v = make_vtap(gather(xy, q2), gather(xy + 1, q2), g);
       alignas(64) int32_t off[4][L], y0[L];
       alignas(64) float wt[4][L];
       for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
       xsimd::to_int(v.fy).store_aligned(y0);
-      for (int j = 0; j < m; ++j) {
-        const float* gq = go + int64_t(qs[j]) * g.C;
-        if (y0[j] >= r0) {
-          add_corner<CT>(dimg + off[0][j], wt[0][j], gq, g.C);
-          add_corner<CT>(dimg + off[1][j], wt[1][j], gq, g.C);
+      // Corner-major within the chunk: neighbouring samples share corners (one's ne is the next one's
+      // nw), so sample-major order would chain every update on the previous store.
+      for (int k = 0; k < 4; ++k)
+        for (int j = 0; j < m; ++j)
+          if (k < 2 ? y0[j] >= r0 : y0[j] + 1 < r1)
+            add_corner<CT>(dimg + off[k][j], wt[k][j], go + int64_t(qs[j]) * g.C, g.C);
+    }
+  }
+}
+
+// y₀ range [lo, hi] of the samples of each output row that can touch the image (lo > hi: none).
+void row_spans(const SampleGeom& g, const float* coords, int32_t* lo, int32_t* hi) {
+  const int64_t rows = int64_t(g.N) * g.Ho;
+  const bi idx2 = iota() * bi(2);
+#pragma omp parallel for schedule(static)
+  for (int64_t r = 0; r < rows; ++r) {
+    const int64_t t0 = r * g.Wo;
+    const bf big(float(1 << 30));
+    bf mn = big, mx = -big;
+    int i = 0;
+    for (; i + L <= g.Wo; i += L) {
+      bf xs, ys, m;
+      load_xy(coords + 2 * (t0 + i), idx2, xs, ys);
+      const bf fx = xsimd::floor(pad_v(xs, g.W, g.padding, m)), fy = xsimd::floor(pad_v(ys, g.H, g.padding, m));
+      const auto ok = (fx >= bf(-1.f)) & (fx <= bf(float(g.W - 1))) & (fy >= bf(-1.f)) & (fy <= bf(float(g.H - 1)));
+      mn = xsimd::min(mn, xsimd::select(ok, fy, big));
+      mx = xsimd::max(mx, xsimd::select(ok, fy, -big));
+    }
+    alignas(64) float vmn[L], vmx[L];
+    mn.store_aligned(vmn);
+    mx.store_aligned(vmx);
+    int32_t a = 1 << 30, b = -(1 << 30);
+    for (int j = 0; j < L; ++j) a = std::min(a, int32_t(vmn[j])), b = std::max(b, int32_t(vmx[j]));
+    for (; i < g.Wo; ++i) {
+      const Tap<float> tap = make_tap(coords + 2 * (t0 + i), g.H, g.W, g.C, g.padding);
+      if (tap.x0 >= -1 && tap.x0 <= g.W - 1 && tap.y0 >= -1 && tap.y0 <= g.H - 1)
+        a = std::min(a, tap.y0), b = std::max(b, tap.y0);
+    }
+    lo[r] = a, hi[r] = b;
+  }
+}
+
+constexpr int kSpanBandRows = 32;
+constexpr int kSpanMaxRescan = 3;  // span method while Σ_bands (rows scanned) ≤ this × rows
+
+// Span method: a band of source rows [r0, r1) scans, in order, the output rows whose y₀ span meets
+// [r0−1, r1−1] and adds the corners that fall into its rows (chunk by chunk, corner by corner).
+template <int CT>
+void image_grad_spans(const SampleGeom& g, const float* coords, const float* dout, float* dimage, const int32_t* lo,
+                      const int32_t* hi) {
+  const int64_t P = int64_t(g.Ho) * g.Wo, S = int64_t(g.H) * g.W * g.C;
+  const int bands = (g.H + kSpanBandRows - 1) / kSpanBandRows;
+  const int64_t items = int64_t(g.N) * bands;
+  const bi idx2 = iota() * bi(2);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t it = 0; it < items; ++it) {
+    const int n = int(it / bands), r0 = int(it % bands) * kSpanBandRows, r1 = std::min(g.H, r0 + kSpanBandRows);
+    const float* go = dout + n * P * g.C;
+    float* dimg = dimage + n * S;
+    for (int tr = 0; tr < g.Ho; ++tr) {
+      const int64_t row = int64_t(n) * g.Ho + tr;
+      if (lo[row] > r1 - 1 || hi[row] < r0 - 1) continue;
+      const int64_t t0 = row * g.Wo;
+      int i = 0;
+      for (; i + L <= g.Wo; i += L) {
+        bf xs, ys;
+        load_xy(coords + 2 * (t0 + i), idx2, xs, ys);
+        const VTap v = make_vtap(xs, ys, g);
+        alignas(64) int32_t off[4][L], y0[L];
+        alignas(64) float wt[4][L];
+        for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
+        xsimd::to_int(v.fy).store_aligned(y0);
+        const float* gq = go + (int64_t(tr) * g.Wo + i) * g.C;
+        for (int k = 0; k < 4; ++k) {
+          const int dy = k < 2 ? 0 : 1;
+          for (int j = 0; j < L; ++j)
+            if (y0[j] + dy >= r0 && y0[j] + dy < r1) add_corner<CT>(dimg + off[k][j], wt[k][j], gq + j * g.C, g.C);
         }
-        if (y0[j] + 1 < r1) {
-          add_corner<CT>(dimg + off[2][j], wt[2][j], gq, g.C);
-          add_corner<CT>(dimg + off[3][j], wt[3][j], gq, g.C);
+      }
+      for (; i < g.Wo; ++i) {
+        const Tap<float> tap = make_tap(coords + 2 * (t0 + i), g.H, g.W, g.C, g.padding);
+        const float* gq = go + (int64_t(tr) * g.Wo + i) * g.C;
+        for (int k = 0; k < 4; ++k) {
+          const int y = tap.y0 + (k < 2 ? 0 : 1);
+          if (y >= r0 && y < r1) add_corner<CT>(dimg + tap.off[k], tap.wt[k], gq, g.C);
         }
       }
     }
   }
+}
+
+template <int CT>
+void image_grad(const SampleGeom& g, const float* coords, const float* dout, float* dimage) {
+  const int64_t rows = int64_t(g.N) * g.Ho;
+  std::vector<int32_t> lo(rows), hi(rows);
+  row_spans(g, coords, lo.data(), hi.data());
+  const int bands = (g.H + kSpanBandRows - 1) / kSpanBandRows;
+  int64_t scanned = 0;
+  for (int64_t r = 0; r < rows; ++r)
+    for (int b = 0; b < bands; ++b) {
+      const int r0 = b * kSpanBandRows, r1 = std::min(g.H, r0 + kSpanBandRows);
+      scanned += !(lo[r] > r1 - 1 || hi[r] < r0 - 1);
+    }
+  if (scanned <= kSpanMaxRescan * rows) image_grad_spans<CT>(g, coords, dout, dimage, lo.data(), hi.data());
+  else image_grad_bucketed<CT>(g, coords, dout, dimage);
 }
 
 void check_int32_offsets(const SampleGeom& g, const char* what) {

@@ -455,7 +455,9 @@ TEST_CASE("grid sample: fast versus reference (forward, both gradients), thread 
   };
   for (Case cs : {Case{2, 7, 9, 3, 7, 9}, Case{1, 5, 6, 1, 9, 4}, Case{3, 11, 13, 5, 6, 17}, Case{1, 1, 1, 3, 2, 3},
                   Case{2, 33, 20, 2, 25, 19}, Case{2, 9, 40, 3, 7, 37}, Case{1, 6, 50, 4, 5, 48},
-                  Case{2, 8, 35, 1, 8, 35}, Case{1, 7, 21, 6, 9, 33}}) {
+                  Case{2, 8, 35, 1, 8, 35}, Case{1, 7, 21, 6, 9, 33},
+                  // tall images with random coordinates: the bucketed image-gradient path
+                  Case{1, 130, 9, 3, 20, 17}, Case{2, 140, 5, 1, 9, 8}, Case{1, 129, 6, 5, 7, 21}}) {
     for (Padding pad : {Padding::Border, Padding::Zeros}) {
       SampleGeom g{cs.N, cs.H, cs.W, cs.C, cs.Ho, cs.Wo, pad};
       CAPTURE(cs.H);
@@ -483,6 +485,32 @@ TEST_CASE("grid sample: fast versus reference (forward, both gradients), thread 
       CHECK(dc1 == dc2);
     }
   }
+}
+
+TEST_CASE("grid sample: near-identity warps (span method of the image gradient) against the reference") {
+  // Small smooth motion keeps each output row's source rows within a few rows, so the fast image
+  // gradient takes its span path (the random coordinates above take the bucketed path).
+  for (int C : {1, 3, 5})
+    for (Padding pad : {Padding::Border, Padding::Zeros}) {
+      SampleGeom g{2, 75, 37, C, 75, 37, pad};
+      auto jit = uniform(g.coords_numel(), 60 + C, -0.4, 0.4);
+      std::vector<float> xy(g.coords_numel());
+      for (int n = 0; n < g.N; ++n)
+        for (int v = 0; v < g.Ho; ++v)
+          for (int u = 0; u < g.Wo; ++u) {
+            const int64_t p = (int64_t(n) * g.Ho + v) * g.Wo + u;
+            xy[2 * p] = float(u + 2.5 * std::sin(0.2 * v + n) + jit[2 * p]);
+            xy[2 * p + 1] = float(v + 3.0 * std::cos(0.15 * u) - 1.0 + jit[2 * p + 1]);
+          }
+      auto img = to_float(uniform(g.image_numel(), 61, -1, 1));
+      auto go = to_float(uniform(g.out_numel(), 62, -1, 1));
+      std::vector<float> di(g.image_numel(), 0.f), di_r(di), di1(di);
+      grid_sample_backward(g, img.data(), xy.data(), go.data(), di.data(), nullptr);
+      grid_sample_backward_ref<float>(g, img.data(), xy.data(), go.data(), di_r.data(), nullptr);
+      CHECK(max_abs_diff(to_double(di), to_double(di_r)) <= 1e-5);
+      with_threads(1, [&] { grid_sample_backward(g, img.data(), xy.data(), go.data(), di1.data(), nullptr); });
+      CHECK(di1 == di);
+    }
 }
 
 TEST_CASE("grid sample: PyTorch boundary semantics of the coordinate gradient") {
