@@ -227,6 +227,61 @@ TEST_CASE("geodesic fill respects a colour edge that the Euclidean nearest point
   CHECK_THROWS_AS(geodesic_fill(sparse, Tensor(), Tensor()), std::invalid_argument);  // needs the image
 }
 
+TEST_CASE("geodesic fill equals a brute-force k-nearest blend of single-source Dijkstra distances") {
+  const int H = 12, W = 15, n = H * W;
+  Rng rng(5, stream_id("geo_test"));
+  Tensor image = Tensor::empty({H, W, 3}), sparse = Tensor::zeros({H, W});
+  for (int i = 0; i < n * 3; ++i) image.data<float>()[i] = float(std::floor(rng.uniform(i) * 256.0));
+  std::vector<int> pts = {3, 20, 77, 101, 140, 178};
+  for (std::size_t j = 0; j < pts.size(); ++j) sparse.data<float>()[pts[j]] = float(1.0 + 0.5 * j);
+  GeodesicOptions o;
+  o.k = 3;
+  o.guide_sigma = 0.0;
+  Tensor out = geodesic_fill(sparse, image, o);
+  auto cost = [&](int p, int q) {
+    double len = (p / W != q / W && p % W != q % W) ? std::sqrt(2.0) : 1.0, s2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      double d = double(image.data<float>()[p * 3 + c]) - image.data<float>()[q * 3 + c];
+      s2 += d * d;
+    }
+    return len + o.colour_weight * std::sqrt(s2);
+  };
+  std::vector<std::vector<double>> g(pts.size(), std::vector<double>(n));
+  for (std::size_t j = 0; j < pts.size(); ++j) {  // O(n²) Dijkstra
+    std::vector<double>& d = g[j];
+    std::vector<bool> done(n, false);
+    std::fill(d.begin(), d.end(), 1e300);
+    d[pts[j]] = 0;
+    for (int it = 0; it < n; ++it) {
+      int u = -1;
+      for (int v = 0; v < n; ++v)
+        if (!done[v] && (u < 0 || d[v] < d[u])) u = v;
+      done[u] = true;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          int y = u / W + dy, x = u % W + dx;
+          if ((dx || dy) && y >= 0 && y < H && x >= 0 && x < W) d[y * W + x] = std::min(d[y * W + x], d[u] + cost(u, y * W + x));
+        }
+    }
+  }
+  for (int p = 0; p < n; ++p) {
+    if (sparse.data<float>()[p] > 0) {
+      CHECK(out.data<float>()[p] == sparse.data<float>()[p]);
+      continue;
+    }
+    std::vector<std::pair<double, int>> c;
+    for (std::size_t j = 0; j < pts.size(); ++j) c.push_back({g[j][p], int(j)});
+    std::sort(c.begin(), c.end());
+    double num = 0, den = 0;
+    for (int j = 0; j < o.k; ++j) {
+      double w = std::exp(-(c[j].first - c[0].first) / o.sigma);
+      num += w * sparse.data<float>()[pts[c[j].second]];
+      den += w;
+    }
+    CHECK(out.data<float>()[p] == doctest::Approx(num / den).epsilon(1e-6));
+  }
+}
+
 TEST_CASE("every teacher on the synthetic scene at VIO density: sanity bounds on MAE") {
   Scene sc = make_scene(96, 128);
   Tensor sparse = eval::simulate_uniform_sparse(sc.depth, 120, 7);  // ~1 % of the pixels

@@ -61,35 +61,73 @@ Tensor geodesic_fill(const Tensor& sparse, const Tensor& image, const GeodesicOp
     return len + opt.colour_weight * std::sqrt(s);
   };
 
+  // Per pixel: up to K accepted (final) sources and up to K tentative ones (upper bounds). A candidate
+  // (d, s) is dropped when K accepted-or-tentative entries at the pixel precede it in (distance, source)
+  // order: those K sources reach the pixel no later, so s cannot be among its k nearest.
   const int K = opt.k;
-  std::vector<int32_t> src(n * K, -1);
-  std::vector<double> dist(n * K, 0.0);
-  std::vector<uint8_t> count(n, 0);
+  std::vector<int32_t> src(n * K, -1), tsrc(n * K, -1);
+  std::vector<double> dist(n * K, 0.0), tdist(n * K, 0.0);
+  std::vector<uint8_t> count(n, 0), tcount(n, 0);
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> heap;
-  for (std::size_t i = 0; i < n; ++i)
-    if (z[i] > 0.f) heap.push({0.0, int32_t(i), int32_t(i)});
-  static const int dxs[8] = {-1, 0, 1, -1, 1, -1, 0, 1}, dys[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
-  const double diag = std::sqrt(2.0);
+  auto before = [](double d1, int32_t s1, double d2, int32_t s2) { return d1 < d2 || (d1 == d2 && s1 < s2); };
   auto has_src = [&](std::size_t p, int32_t s) {
     for (int j = 0; j < count[p]; ++j)
       if (src[p * K + j] == s) return true;
     return false;
   };
+  auto relax = [&](std::size_t q, int32_t s, double d) {
+    if (count[q] >= K || has_src(q, s)) return;
+    double* td = &tdist[q * K];
+    int32_t* ts = &tsrc[q * K];
+    const int tn = tcount[q];
+    int better = count[q], worst = -1;
+    for (int j = 0; j < tn; ++j) {
+      if (ts[j] == s) {
+        if (d < td[j]) {
+          td[j] = d;
+          heap.push({d, s, int32_t(q)});
+        }
+        return;
+      }
+      if (before(td[j], ts[j], d, s)) ++better;
+      if (worst < 0 || before(td[worst], ts[worst], td[j], ts[j])) worst = j;
+    }
+    if (better >= K) return;
+    if (tn < K) {
+      td[tn] = d;
+      ts[tn] = s;
+      ++tcount[q];
+    } else {
+      td[worst] = d;
+      ts[worst] = s;
+    }
+    heap.push({d, s, int32_t(q)});
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    if (z[i] > 0.f) relax(i, int32_t(i), 0.0);
+  static const int dxs[8] = {-1, 0, 1, -1, 1, -1, 0, 1}, dys[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
+  const double diag = std::sqrt(2.0);
   while (!heap.empty()) {
-    Entry e = heap.top();
+    const Entry e = heap.top();
     heap.pop();
-    std::size_t p = std::size_t(e.pix);
-    if (count[p] >= K || has_src(p, e.src)) continue;
+    const std::size_t p = std::size_t(e.pix);
+    int slot = -1;
+    for (int j = 0; j < tcount[p]; ++j)
+      if (tsrc[p * K + j] == e.src) slot = j;
+    if (slot < 0 || tdist[p * K + slot] != e.d || count[p] >= K) continue;  // stale or dominated
+    const int last = tcount[p] - 1;
+    tsrc[p * K + slot] = tsrc[p * K + last];
+    tdist[p * K + slot] = tdist[p * K + last];
+    --tcount[p];
     src[p * K + count[p]] = e.src;
     dist[p * K + count[p]] = e.d;
     ++count[p];
     const int y = int(p / W), x = int(p % W);
     for (int k = 0; k < 8; ++k) {
-      int yy = y + dys[k], xx = x + dxs[k];
+      const int yy = y + dys[k], xx = x + dxs[k];
       if (yy < 0 || yy >= H || xx < 0 || xx >= W) continue;
-      std::size_t q = std::size_t(yy) * W + xx;
-      if (count[q] >= K || has_src(q, e.src)) continue;
-      heap.push({e.d + cost(p, q, (dxs[k] != 0 && dys[k] != 0) ? diag : 1.0), e.src, int32_t(q)});
+      const std::size_t q = std::size_t(yy) * W + xx;
+      relax(q, e.src, e.d + cost(p, q, (dxs[k] != 0 && dys[k] != 0) ? diag : 1.0));
     }
   }
 

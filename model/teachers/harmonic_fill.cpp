@@ -11,167 +11,168 @@ namespace mondi::teachers {
 
 namespace {
 
-struct Grid {
-  int H, W;
-  const std::vector<double>& wx;
-  const std::vector<double>& wy;
-  const std::vector<uint8_t>& fixed;
-  double wl(int y, int x) const { return x > 0 ? wx[std::size_t(y) * (W - 1) + x - 1] : 0.0; }
-  double wr(int y, int x) const { return x < W - 1 ? wx[std::size_t(y) * (W - 1) + x] : 0.0; }
-  double wu(int y, int x) const { return y > 0 ? wy[std::size_t(y - 1) * W + x] : 0.0; }
-  double wd(int y, int x) const { return y < H - 1 ? wy[std::size_t(y) * W + x] : 0.0; }
+// One level of the hierarchy: the operator (A x)_p = d_p x_p − Σ_{q~p} w_pq x_q on the free nodes of an
+// h×w grid (w_pq = 0 when p or q is not free; d_p >= Σ_q w_pq, the excess couples p to fixed data).
+struct Level {
+  int H = 0, W = 0;
+  std::vector<uint8_t> free;
+  std::vector<double> d, wx, wy;  // wx: H·(W−1) edges (y,x)–(y,x+1); wy: (H−1)·W edges (y,x)–(y+1,x)
+  std::vector<double> chol;       // coarsest level: dense Cholesky factor of A on the free nodes
+  std::vector<int> index;         // coarsest level: node -> row of the dense system (−1 if not free)
+  int n_free = 0;
 };
 
-// y = A x on the free pixels (x is zero at fixed pixels; y is set to zero there).
-void apply_A(const Grid& g, const std::vector<double>& x, std::vector<double>& out) {
-  const int H = g.H, W = g.W;
-  for (int yy = 0; yy < H; ++yy)
-    for (int xx = 0; xx < W; ++xx) {
-      std::size_t i = std::size_t(yy) * W + xx;
-      if (g.fixed[i]) {
-        out[i] = 0;
+void apply(const Level& L, const std::vector<double>& x, std::vector<double>& y) {
+  const int H = L.H, W = L.W;
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c) {
+      const std::size_t i = std::size_t(r) * W + c;
+      if (!L.free[i]) {
+        y[i] = 0;
         continue;
       }
-      double wl = g.wl(yy, xx), wr = g.wr(yy, xx), wu = g.wu(yy, xx), wd = g.wd(yy, xx);
-      double s = (wl + wr + wu + wd) * x[i];
-      if (xx > 0) s -= wl * x[i - 1];
-      if (xx < W - 1) s -= wr * x[i + 1];
-      if (yy > 0) s -= wu * x[i - W];
-      if (yy < H - 1) s -= wd * x[i + W];
-      out[i] = s;
+      double s = L.d[i] * x[i];
+      if (c > 0) s -= L.wx[std::size_t(r) * (W - 1) + c - 1] * x[i - 1];
+      if (c < W - 1) s -= L.wx[std::size_t(r) * (W - 1) + c] * x[i + 1];
+      if (r > 0) s -= L.wy[std::size_t(r - 1) * W + c] * x[i - W];
+      if (r < H - 1) s -= L.wy[std::size_t(r) * W + c] * x[i + W];
+      y[i] = s;
     }
 }
 
-double dot(int H, int W, const std::vector<double>& a, const std::vector<double>& b) {
-  std::vector<double> rows(H);
-  for (int y = 0; y < H; ++y) {
-    double s = 0;
-    for (int x = 0; x < W; ++x) s += a[std::size_t(y) * W + x] * b[std::size_t(y) * W + x];
-    rows[y] = s;
-  }
-  double s = 0;
-  for (double r : rows) s += r;
-  return s;
-}
-
-// PCG on the free pixels from the initial guess u (values at fixed pixels are the Dirichlet data).
-HarmonicStats pcg(const Grid& g, const std::vector<double>& value, std::vector<double>& u, const HarmonicOptions& opt) {
-  const int H = g.H, W = g.W;
+// Gauss–Seidel sweep x_p ← (b_p + Σ_q w_pq x_q) / d_p, in row-major order or its reverse.
+void gauss_seidel(const Level& L, const std::vector<double>& b, std::vector<double>& x, bool forward) {
+  const int H = L.H, W = L.W;
   const std::size_t n = std::size_t(H) * W;
-  std::vector<double> b(n, 0.0), diag(n, 1.0), x(n, 0.0), r(n), z(n), p(n), q(n);
-  for (int yy = 0; yy < H; ++yy)
-    for (int xx = 0; xx < W; ++xx) {
-      std::size_t i = std::size_t(yy) * W + xx;
-      if (g.fixed[i]) continue;
-      double wl = g.wl(yy, xx), wr = g.wr(yy, xx), wu = g.wu(yy, xx), wd = g.wd(yy, xx);
-      diag[i] = wl + wr + wu + wd;
-      double s = 0;
-      if (xx > 0 && g.fixed[i - 1]) s += wl * value[i - 1];
-      if (xx < W - 1 && g.fixed[i + 1]) s += wr * value[i + 1];
-      if (yy > 0 && g.fixed[i - W]) s += wu * value[i - W];
-      if (yy < H - 1 && g.fixed[i + W]) s += wd * value[i + W];
-      b[i] = s;
-      x[i] = u[i];
-    }
-  const double bnorm = std::sqrt(dot(H, W, b, b));
-  HarmonicStats st;
-  apply_A(g, x, q);
-  for (std::size_t i = 0; i < n; ++i) r[i] = g.fixed[i] ? 0.0 : b[i] - q[i];
-  double rnorm = std::sqrt(dot(H, W, r, r));
-  const double target = opt.tol * (bnorm > 0 ? bnorm : 1.0);
-  if (rnorm > target) {
-    for (std::size_t i = 0; i < n; ++i) p[i] = z[i] = r[i] / diag[i];
-    double rz = dot(H, W, r, z);
-    for (int it = 1; it <= opt.max_iterations; ++it) {
-      apply_A(g, p, q);
-      double pq = dot(H, W, p, q);
-      if (!(pq > 0)) break;
-      double alpha = rz / pq;
-      for (std::size_t i = 0; i < n; ++i) {
-        x[i] += alpha * p[i];
-        r[i] -= alpha * q[i];
-      }
-      st.iterations = it;
-      rnorm = std::sqrt(dot(H, W, r, r));
-      if (rnorm <= target) break;
-      for (std::size_t i = 0; i < n; ++i) z[i] = r[i] / diag[i];
-      double rz_new = dot(H, W, r, z);
-      double beta = rz_new / rz;
-      rz = rz_new;
-      for (std::size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
-    }
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = forward ? k : n - 1 - k;
+    if (!L.free[i]) continue;
+    const int r = int(i / W), c = int(i % W);
+    double s = b[i];
+    if (c > 0) s += L.wx[std::size_t(r) * (W - 1) + c - 1] * x[i - 1];
+    if (c < W - 1) s += L.wx[std::size_t(r) * (W - 1) + c] * x[i + 1];
+    if (r > 0) s += L.wy[std::size_t(r - 1) * W + c] * x[i - W];
+    if (r < H - 1) s += L.wy[std::size_t(r) * W + c] * x[i + W];
+    x[i] = s / L.d[i];
   }
-  st.relative_residual = rnorm / (bnorm > 0 ? bnorm : 1.0);
-  st.converged = rnorm <= target;
-  for (std::size_t i = 0; i < n; ++i) u[i] = g.fixed[i] ? value[i] : x[i];
-  return st;
 }
 
-std::vector<double> solve_level(int H, int W, const std::vector<double>& wx, const std::vector<double>& wy,
-                                const std::vector<uint8_t>& fixed, const std::vector<double>& value,
-                                const HarmonicOptions& opt, HarmonicStats* stats) {
-  const std::size_t n = std::size_t(H) * W;
-  std::vector<double> u(n, 0.0);
-  if (std::min(H, W) > 16) {
-    const int h = (H + 1) / 2, w = (W + 1) / 2;
-    std::vector<double> cwx(std::size_t(h) * (w - 1), 0.0), cwy(std::size_t(h - 1) * w, 0.0), cval(std::size_t(h) * w, 0.0);
-    std::vector<uint8_t> cfix(std::size_t(h) * w, 0);
-    std::vector<int> cnt(std::size_t(h) * w, 0);
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
-        std::size_t i = std::size_t(y) * W + x, c = std::size_t(y / 2) * w + x / 2;
-        if (fixed[i]) {
-          cval[c] += value[i];
-          ++cnt[c];
-        }
-      }
-    for (std::size_t c = 0; c < cval.size(); ++c)
-      if (cnt[c]) {
-        cfix[c] = 1;
-        cval[c] /= cnt[c];
-      }
-    // A coarse edge averages the fine edges that cross the same block boundary.
-    for (int Y = 0; Y < h; ++Y)
-      for (int X = 0; X + 1 < w; ++X) {
-        double s = 0;
-        int k = 0;
-        for (int y = 2 * Y; y < std::min(H, 2 * Y + 2); ++y, ++k) s += wx[std::size_t(y) * (W - 1) + 2 * X + 1];
-        cwx[std::size_t(Y) * (w - 1) + X] = s / k;
-      }
-    for (int Y = 0; Y + 1 < h; ++Y)
-      for (int X = 0; X < w; ++X) {
-        double s = 0;
-        int k = 0;
-        for (int x = 2 * X; x < std::min(W, 2 * X + 2); ++x, ++k) s += wy[std::size_t(2 * Y + 1) * W + x];
-        cwy[std::size_t(Y) * w + X] = s / k;
-      }
-    std::vector<double> cu = solve_level(h, w, cwx, cwy, cfix, cval, opt, nullptr);
-    for (int y = 0; y < H; ++y) {
-      double fy = std::clamp((y + 0.5) / 2 - 0.5, 0.0, double(h - 1));
-      int y0 = int(fy), y1 = std::min(y0 + 1, h - 1);
-      double ty = fy - y0;
-      for (int x = 0; x < W; ++x) {
-        double fx = std::clamp((x + 0.5) / 2 - 0.5, 0.0, double(w - 1));
-        int x0 = int(fx), x1 = std::min(x0 + 1, w - 1);
-        double tx = fx - x0;
-        auto c = [&](int yy, int xx) { return cu[std::size_t(yy) * w + xx]; };
-        u[std::size_t(y) * W + x] = (1 - ty) * ((1 - tx) * c(y0, x0) + tx * c(y0, x1)) + ty * ((1 - tx) * c(y1, x0) + tx * c(y1, x1));
+// Galerkin coarsening A_c = Pᵀ A P with P the 2×2-block aggregation (each free fine node takes its
+// block's value): d_I = Σ_{p∈I} d_p − 2 Σ_{p~q inside I} w_pq, w_IJ = Σ_{p∈I, q∈J, p~q} w_pq.
+Level coarsen(const Level& F) {
+  Level C;
+  C.H = (F.H + 1) / 2;
+  C.W = (F.W + 1) / 2;
+  const int H = F.H, W = F.W, h = C.H, w = C.W;
+  C.free.assign(std::size_t(h) * w, 0);
+  C.d.assign(std::size_t(h) * w, 0.0);
+  C.wx.assign(std::size_t(h) * std::max(w - 1, 0), 0.0);
+  C.wy.assign(std::size_t(std::max(h - 1, 0)) * w, 0.0);
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c) {
+      const std::size_t i = std::size_t(r) * W + c, I = std::size_t(r / 2) * w + c / 2;
+      if (F.free[i]) {
+        C.free[I] = 1;
+        C.d[I] += F.d[i];
       }
     }
-  } else {
-    double s = 0;
-    int k = 0;
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c + 1 < W; ++c) {
+      const double e = F.wx[std::size_t(r) * (W - 1) + c];
+      if (e == 0) continue;
+      if (c / 2 == (c + 1) / 2) C.d[std::size_t(r / 2) * w + c / 2] -= 2 * e;
+      else C.wx[std::size_t(r / 2) * (w - 1) + c / 2] += e;
+    }
+  for (int r = 0; r + 1 < H; ++r)
+    for (int c = 0; c < W; ++c) {
+      const double e = F.wy[std::size_t(r) * W + c];
+      if (e == 0) continue;
+      if (r / 2 == (r + 1) / 2) C.d[std::size_t(r / 2) * w + c / 2] -= 2 * e;
+      else C.wy[std::size_t(r / 2) * w + c / 2] += e;
+    }
+  return C;
+}
+
+void factor_coarsest(Level& L) {
+  const std::size_t n = std::size_t(L.H) * L.W;
+  L.index.assign(n, -1);
+  int m = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (L.free[i]) L.index[i] = m++;
+  L.n_free = m;
+  std::vector<double> A(std::size_t(m) * m, 0.0), e(n, 0.0), y(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!L.free[j]) continue;
+    e[j] = 1;
+    apply(L, e, y);
+    e[j] = 0;
     for (std::size_t i = 0; i < n; ++i)
-      if (fixed[i]) {
-        s += value[i];
-        ++k;
-      }
-    std::fill(u.begin(), u.end(), s / k);
+      if (L.free[i]) A[std::size_t(L.index[i]) * m + L.index[j]] = y[i];
   }
-  Grid g{H, W, wx, wy, fixed};
-  HarmonicStats st = pcg(g, value, u, opt);
-  if (stats) *stats = st;
-  return u;
+  for (int k = 0; k < m; ++k) {
+    double s = A[std::size_t(k) * m + k];
+    for (int j = 0; j < k; ++j) s -= A[std::size_t(k) * m + j] * A[std::size_t(k) * m + j];
+    if (!(s > 0)) throw std::runtime_error("harmonic_fill: coarse membrane system is not positive definite");
+    const double piv = std::sqrt(s);
+    A[std::size_t(k) * m + k] = piv;
+    for (int i = k + 1; i < m; ++i) {
+      double t = A[std::size_t(i) * m + k];
+      for (int j = 0; j < k; ++j) t -= A[std::size_t(i) * m + j] * A[std::size_t(k) * m + j];
+      A[std::size_t(i) * m + k] = t / piv;
+    }
+  }
+  L.chol = std::move(A);
+}
+
+void solve_coarsest(const Level& L, const std::vector<double>& b, std::vector<double>& x) {
+  const int m = L.n_free;
+  std::vector<double> t(m);
+  const std::size_t n = std::size_t(L.H) * L.W;
+  for (std::size_t i = 0; i < n; ++i)
+    if (L.free[i]) t[L.index[i]] = b[i];
+  for (int i = 0; i < m; ++i) {
+    double s = t[i];
+    for (int j = 0; j < i; ++j) s -= L.chol[std::size_t(i) * m + j] * t[j];
+    t[i] = s / L.chol[std::size_t(i) * m + i];
+  }
+  for (int i = m - 1; i >= 0; --i) {
+    double s = t[i];
+    for (int j = i + 1; j < m; ++j) s -= L.chol[std::size_t(j) * m + i] * t[j];
+    t[i] = s / L.chol[std::size_t(i) * m + i];
+  }
+  for (std::size_t i = 0; i < n; ++i) x[i] = L.free[i] ? t[L.index[i]] : 0.0;
+}
+
+// Symmetric V-cycle x = M⁻¹ b: forward Gauss–Seidel, coarse correction, backward Gauss–Seidel.
+void vcycle(const std::vector<Level>& levels, std::size_t l, const std::vector<double>& b, std::vector<double>& x) {
+  const Level& L = levels[l];
+  if (l + 1 == levels.size()) {
+    solve_coarsest(L, b, x);
+    return;
+  }
+  const std::size_t n = std::size_t(L.H) * L.W;
+  std::fill(x.begin(), x.end(), 0.0);
+  gauss_seidel(L, b, x, true);
+  std::vector<double> r(n);
+  apply(L, x, r);
+  for (std::size_t i = 0; i < n; ++i) r[i] = L.free[i] ? b[i] - r[i] : 0.0;
+  const Level& C = levels[l + 1];
+  std::vector<double> bc(std::size_t(C.H) * C.W, 0.0), xc(bc.size());
+  for (int y = 0; y < L.H; ++y)
+    for (int c = 0; c < L.W; ++c) bc[std::size_t(y / 2) * C.W + c / 2] += r[std::size_t(y) * L.W + c];
+  vcycle(levels, l + 1, bc, xc);
+  for (int y = 0; y < L.H; ++y)
+    for (int c = 0; c < L.W; ++c) {
+      const std::size_t i = std::size_t(y) * L.W + c;
+      if (L.free[i]) x[i] += xc[std::size_t(y / 2) * C.W + c / 2];
+    }
+  gauss_seidel(L, b, x, false);
+}
+
+double dot(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
 }
 
 }  // namespace
@@ -192,9 +193,70 @@ std::vector<double> solve_membrane(int H, int W, const std::vector<double>& wx, 
     if (!(w > 0) || !std::isfinite(w)) throw std::invalid_argument("solve_membrane: edge weights must be positive");
   if (!(opt.tol > 0) || opt.max_iterations < 1)
     throw std::invalid_argument("solve_membrane: tol must be > 0 and max_iterations >= 1");
-  return solve_level(H, W, wx, wy, fixed, value, opt, stats);
-}
+  std::vector<Level> levels(1);
+  Level& L0 = levels[0];
+  L0.H = H;
+  L0.W = W;
+  L0.free.resize(n);
+  L0.d.assign(n, 0.0);
+  L0.wx = wx;
+  L0.wy = wy;
+  std::vector<double> b(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) L0.free[i] = !fixed[i];
+  auto edge = [&](double we, std::size_t p, std::size_t q, double& slot) {
+    if (L0.free[p]) L0.d[p] += we, b[p] += fixed[q] ? we * value[q] : 0.0;
+    if (L0.free[q]) L0.d[q] += we, b[q] += fixed[p] ? we * value[p] : 0.0;
+    if (!L0.free[p] || !L0.free[q]) slot = 0.0;
+  };
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x + 1 < W; ++x) {
+      const std::size_t p = std::size_t(y) * W + x;
+      edge(wx[std::size_t(y) * (W - 1) + x], p, p + 1, L0.wx[std::size_t(y) * (W - 1) + x]);
+    }
+  for (int y = 0; y + 1 < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = std::size_t(y) * W + x;
+      edge(wy[p], p, p + W, L0.wy[p]);
+    }
+  while (std::size_t(levels.back().H) * levels.back().W > 256 && std::min(levels.back().H, levels.back().W) > 1)
+    levels.push_back(coarsen(levels.back()));
+  factor_coarsest(levels.back());
 
+  // Preconditioned conjugate gradients on the free pixels, x0 = 0.
+  std::vector<double> x(n, 0.0), r = b, z(n), p(n), q(n);
+  const double bnorm = std::sqrt(dot(b, b));
+  const double target = opt.tol * (bnorm > 0 ? bnorm : 1.0);
+  HarmonicStats st;
+  double rnorm = bnorm;
+  if (rnorm > target) {
+    vcycle(levels, 0, r, z);
+    p = z;
+    double rz = dot(r, z);
+    for (int it = 1; it <= opt.max_iterations; ++it) {
+      apply(levels[0], p, q);
+      const double pq = dot(p, q);
+      if (!(pq > 0)) break;
+      const double alpha = rz / pq;
+      for (std::size_t i = 0; i < n; ++i) {
+        x[i] += alpha * p[i];
+        r[i] -= alpha * q[i];
+      }
+      st.iterations = it;
+      rnorm = std::sqrt(dot(r, r));
+      if (rnorm <= target) break;
+      vcycle(levels, 0, r, z);
+      const double rz_new = dot(r, z);
+      const double beta = rz_new / rz;
+      rz = rz_new;
+      for (std::size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+    }
+  }
+  st.relative_residual = rnorm / (bnorm > 0 ? bnorm : 1.0);
+  st.converged = rnorm <= target;
+  if (stats) *stats = st;
+  for (std::size_t i = 0; i < n; ++i) x[i] = fixed[i] ? value[i] : x[i];
+  return x;
+}
 Tensor harmonic_fill(const Tensor& sparse, const HarmonicOptions& opt, HarmonicStats* stats) {
   check_teacher_inputs(sparse, Tensor(), Tensor(), "harmonic_fill", false);
   const int H = int(sparse.dim(0)), W = int(sparse.dim(1));

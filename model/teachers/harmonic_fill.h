@@ -5,10 +5,11 @@
 //   Σ_{q~p} w_pq (u_p − u_q) = 0   (discrete Laplace equation, natural Neumann condition at the
 // image border), with w ≡ 1 for the harmonic teacher. The free pixels' system is symmetric positive
 // definite (the grid is connected and has at least one fixed pixel) and is solved in double
-// precision with Jacobi-preconditioned conjugate gradients, started from the bilinearly upsampled
-// solution of the same problem on a 2× coarser grid (cascadic CG, recursively down to ≤ 16 px).
-// Stopping rule at each level: ‖b − A u‖₂ ≤ tol · ‖b‖₂. Reductions are summed per row and then in
-// row order, so the result does not depend on the thread count.
+// precision by conjugate gradients preconditioned with one symmetric multigrid V-cycle: 2×2-block
+// aggregation with Galerkin coarse operators (A_c = PᵀAP, again a weighted grid Laplacian), one
+// forward Gauss–Seidel sweep before and one backward sweep after the coarse correction, and a dense
+// Cholesky solve on the coarsest grid (<= 256 nodes). Start x0 = 0; stopping rule
+// ‖b − A u‖₂ <= tol · ‖b‖₂. Everything runs serially in a fixed order (deterministic).
 #include <vector>
 
 #include "engine/tensor.h"
@@ -17,11 +18,11 @@ namespace mondi::teachers {
 
 struct HarmonicOptions {
   double tol = 1e-7;
-  int max_iterations = 20000;  // per level
+  int max_iterations = 2000;
 };
 
 struct HarmonicStats {
-  int iterations = 0;          // at the finest level
+  int iterations = 0;          // PCG iterations
   double relative_residual = 0;
   bool converged = false;
 };
