@@ -3,6 +3,8 @@
 // camera coordinates, and a double-precision gradient check of a tiny configuration.
 #include <doctest/doctest.h>
 
+#include <omp.h>
+
 #include <cmath>
 
 #include "engine/gradcheck.h"
@@ -265,4 +267,26 @@ TEST_CASE("posenet forward: shape, batch-norm statistics update") {
   for (double x : net.params().get("encoder.conv1.batch_norm.running_mean").value().to_vector()) s += std::abs(x);
   CHECK(s > 0);
   clear_tape();
+}
+
+TEST_CASE("student forward and parameter gradients are bitwise identical for 1 and 2 threads") {
+  Inputs in = make_inputs(1, 24, 40, DType::F32, 13);
+  auto run = [&](int threads) {
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    DepthNet net(DepthNetConfig::student(Dataset::VOID), 5);
+    net.params().zero_grad();
+    Var d = net.forward(constant(in.image), constant(in.sparse), constant(in.valid), in.K);
+    backward(mean(d));
+    std::vector<double> out = d.value().to_vector();
+    std::vector<double> g = net.params().grads().to_vector();
+    out.insert(out.end(), g.begin(), g.end());
+    omp_set_num_threads(saved);
+    return out;
+  };
+  std::vector<double> a = run(1), b = run(2);
+  REQUIRE(a.size() == b.size());
+  std::size_t mismatches = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) mismatches += a[i] != b[i];
+  CHECK(mismatches == 0);
 }
