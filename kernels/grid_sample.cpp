@@ -142,18 +142,23 @@ void grid_sample_backward_ref(const SampleGeom& g, const T* image, const T* coor
 // Fast kernels. Forward and the coordinate gradient are gathers: one (sample, output row) per work
 // item, disjoint writes. The bilinear footprints of L = batch size consecutive samples are computed
 // with xsimd in the same operation order as the scalar reference (so forward and coordinate gradient
-// are bitwise equal to it); for C ≤ 4 the corner values are fetched with vector gathers per channel,
-// for wider images each sample's channel loop runs over contiguous memory.
+// are bitwise equal to it); corner values are fetched with vector gathers per channel for C ≤ 4
+// (masked 128-bit loads per sample for C = 3 in the forward pass), and each sample's channel loop
+// runs over contiguous memory for wider images.
 //
-// The image gradient is a scatter: sample t adds to the 2×2 pixels at rows y₀ and y₀+1. To make it
-// deterministic without atomics, the samples of each image are first bucketed by y₀ with a stable
-// counting sort (bucket y₀ lists its samples in increasing index order). Work items are then bands
-// of source rows [r0, r1) of one image (fixed height kBandRows); a band walks the buckets
-// y₀ = r0−1 … r1−1 in order, in chunks of L listed samples, and adds the north corners of a sample to
-// row y₀ if that row is in the band and its south corners to row y₀+1 if that row is in the band
-// (within a chunk corner by corner: nw, ne, sw, se). The order in which any pixel receives its
-// contributions is thus fixed by the coordinates and the shape alone — never by the thread count or
-// the schedule — and each band owns its rows, so no two threads ever write the same element.
+// The image gradient is a scatter: sample t adds to the 2×2 pixels at rows y₀ and y₀+1. It is made
+// deterministic without atomics or racing writes by giving every work item a band of SOURCE rows of
+// one image that only it writes, and fixing the order in which a band visits the samples:
+//  * span method (usual warps): each output row's y₀ range is computed first; a band [r0, r1) of
+//    kSpanBandRows rows scans, in increasing order, the output rows whose range meets [r0−1, r1−1],
+//    in chunks of L samples, and adds each corner that falls into its rows, corner by corner (nw, ne,
+//    sw, se) within a chunk. Output rows are re-read by at most a few bands.
+//  * bucketed method (when the spans are so wide that bands would re-read the coordinates more than
+//    kSpanMaxRescan times): the samples of each image are bucketed by y₀ with a stable counting sort;
+//    a band of kBandRows rows walks the buckets y₀ = r0−1 … r1−1 in order, in chunks of L listed
+//    samples, adding corners as above.
+// Either way the order in which any pixel receives its contributions depends only on the coordinates
+// and the shape — never on the thread count or the schedule.
 
 namespace {
 
