@@ -104,11 +104,11 @@ class Progress {
 int run_check(const std::vector<std::string>& lists, const std::string& sparse_list, const std::string& root, bool mask) {
   if (sparse_list.empty()) throw std::invalid_argument("--check needs --sparse_depth_path (the sizes to match)");
   data::PathList sparse = data::read_path_list(sparse_list, root);
-  int bad = 0;
+  int64_t total_bad = 0;
   for (const auto& lf : lists) {
     data::PathList tl = data::read_path_list(lf, root);
     data::check_aligned(sparse, tl);
-    int64_t masked = 0, low = 0;
+    int64_t bad = 0, masked = 0, low = 0;
     for (std::size_t i = 0; i < tl.size(); ++i) {
       try {
         Tensor z = data::read_depth(sparse.paths[i]);
@@ -128,10 +128,11 @@ int run_check(const std::vector<std::string>& lists, const std::string& sparse_l
         std::fprintf(stderr, "%s: rejected: %s\n", tl.where(i).c_str(), e.what());
       }
     }
-    std::printf("%s: %zu maps, %d rejected, %lld masked, %lld under 50%% valid\n", lf.c_str(), tl.size(), bad,
-                (long long)masked, (long long)low);
+    std::printf("%s: %zu maps, %lld rejected, %lld masked, %lld under 50%% valid\n", lf.c_str(), tl.size(),
+                (long long)bad, (long long)masked, (long long)low);
+    total_bad += bad;
   }
-  return bad ? 1 : 0;
+  return total_bad ? 1 : 0;
 }
 
 int run(const std::vector<std::string>& args) {
@@ -139,8 +140,9 @@ int run(const std::vector<std::string>& args) {
                "Writes classical teacher outputs (16-bit PNG, metres x 256) for every frame of the lists, one output list\n"
                "per teacher; or, with --check, validates teacher lists (NaN, inf, negative, all-zero, size mismatch).\n"
                "Methods: nearest, ip_basic, ip_basic_vio, geodesic, harmonic, or all. Training triplets (image width 3W)\n"
-               "use the centre frame. List entries (and --output_path) are relative to --root like the input lists. Outputs: <output_path>/<method>/<sparse path relative to the lists' common folder,\n"
-               "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).");
+               "use the centre frame. Outputs: <output_path>/<method>/<sparse path relative to the lists' common folder,\n"
+               "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).\n"
+               "List entries (and --output_path) are relative to --root, like the input lists.");
   std::vector<std::string> methods, check;
   std::string image_list, sparse_list, K_list, out_dir, list_prefix, root;
   bool mask = false, skip_existing = false;
