@@ -253,17 +253,7 @@ ValidationResult Trainer::validate() {
   ValidationResult r;
   r.step = step_;
   if (!val_ds_) return r;
-  if (!val_ds_->has_ground_truth()) throw std::invalid_argument("validation lists need --val_ground_truth_path");
-  std::vector<eval::DepthMetrics> per_image;
-  NoGrad ng;
-  for (int64_t i = 0; i < val_ds_->size(); ++i) {
-    data::Sample s = val_ds_->load(i);
-    data::Batch b = data::collate({s});
-    Var d = depth_->forward(constant(b.image), constant(b.sparse_depth), constant(b.validity), b.K);
-    const int64_t H = s.height(), W = s.width();
-    per_image.push_back(eval::evaluate_depth(d.value().reshape({H, W}), s.ground_truth, cfg_.eval_range));
-  }
-  r.summary = eval::summarize(per_image);
+  r.summary = eval::evaluate_model(*depth_, *val_ds_, cfg_.eval_range).summary;
   return r;
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "engine/adam.h"
+#include "train/eval/evaluate_model.h"
 #include "model/depth_net.h"
 #include "model/posenet.h"
 #include "train/data/augment.h"

@@ -1,0 +1,25 @@
+#pragma once
+// Runs a depth network over an evaluation dataset (single frames, batch 1, full resolution, no
+// augmentation: image/255, raw sparse depth and validity, the provided K; spec §5.7) and scores every
+// image with the protocol of spec §6.5.
+#include <functional>
+#include <vector>
+
+#include "model/depth_net.h"
+#include "train/data/dataset.h"
+#include "train/eval/metrics.h"
+
+namespace mondi::eval {
+
+struct ModelEvaluation {
+  std::vector<DepthMetrics> per_image;
+  MetricSummary summary;
+  std::vector<Tensor> predictions;  // [H][W] per image, when asked for
+};
+
+// `on_image(i, n)` is called after each image (progress). The dataset needs a ground-truth list.
+ModelEvaluation evaluate_model(const model::DepthNet& net, const data::Dataset& ds, EvalRange range,
+                               bool keep_predictions = false,
+                               const std::function<void(int64_t, int64_t)>& on_image = nullptr);
+
+}  // namespace mondi::eval
