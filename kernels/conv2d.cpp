@@ -29,7 +29,7 @@ constexpr long kMinChunk = 1024;     // backward_weights: minimum pixels per red
 constexpr int kMaxChunks = 64;       // ... and at most this many chunks
 constexpr long kPartialBudget = 1L << 23;  // floats of partial sums allowed for the chunks
 constexpr int kKBlock = 256;         // backward_weights: pixels packed per micro-kernel call
-constexpr int kPackGroup = 4;        // backward_weights: row blocks of kPackRows per work item
+constexpr int kPackGroup = 8;        // backward_weights: row blocks of kPackRows per work item
 
 bool is_pointwise(const ConvGeom& g) {
   return g.KH == 1 && g.KW == 1 && g.stride == 1 && g.pad == 0 && g.groups == 1;
@@ -218,11 +218,93 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
       }
 }
 
+namespace {
+
+// The rows (ky, kx, ci) × pixels matrix X of one group in backward_weights, packed by pixel blocks:
+// X[(ky,kx,ci)][pixel (n,oy,ox)] = x[n, oy·s−p+ky, ox·s−p+kx, gi·cig + ci] (zero outside the image).
+struct PatchPacker {
+  const ConvGeom& g;
+  const float* x;
+  int gi, cig;
+  // Per pixel of the current block: image offset and top-left input corner.
+  std::vector<long> base;
+  std::vector<int> iy0, ix0;
+  // Runs of consecutive rows that are contiguous in the input: one kernel row of taps (groups == 1)
+  // or one tap (groups > 1), starting at tap (ky, kx), channel ci, written at row offset dst.
+  struct Run { int ky, kx, ci, count, dst; };
+  std::vector<Run> runs;
+
+  void set_pixels(long k0, int kc) {
+    const int Ho = g.Ho(), Wo = g.Wo();
+    base.resize(kc), iy0.resize(kc), ix0.resize(kc);
+    int ox = int(k0 % Wo), oy = int(k0 / Wo % Ho), n = int(k0 / (long(Wo) * Ho));
+    for (int k = 0; k < kc; ++k) {
+      iy0[k] = oy * g.stride - g.pad;
+      ix0[k] = ox * g.stride - g.pad;
+      base[k] = long(n) * g.H * g.W * g.Cin + gi * cig;
+      if (++ox == Wo) {
+        ox = 0;
+        if (++oy == Ho) oy = 0, ++n;
+      }
+    }
+  }
+
+  // dst[k·stride + j] = X[m0 + j][pixel k] for j < rows, zero for rows ≤ j < stride.
+  void pack(int m0, int rows, float* dst, int stride) {
+    runs.clear();
+    for (int m = 0; m < rows;) {
+      const int r = m0 + m, tap = r / cig, ci = r % cig;
+      const int ky = tap / g.KW, kx = tap % g.KW;
+      const int cnt = std::min(rows - m, g.groups == 1 ? (g.KW - kx) * cig - ci : cig - ci);
+      runs.push_back({ky, kx, ci, cnt, m});
+      m += cnt;
+    }
+    for (size_t k = 0; k < base.size(); ++k) {
+      float* d = dst + long(k) * stride;
+      for (int m = rows; m < stride; ++m) d[m] = 0.f;
+      for (const Run& u : runs) {
+        const int iy = iy0[k] + u.ky;
+        float* dd = d + u.dst;
+        if (iy < 0 || iy >= g.H) {
+          for (int j = 0; j < u.count; ++j) dd[j] = 0.f;
+          continue;
+        }
+        const int ixa = ix0[k] + u.kx, ixb = ix0[k] + u.kx + (u.ci + u.count - 1) / cig;
+        const float* src = x + base[k] + (long(iy) * g.W + ixa) * g.Cin + u.ci;
+        if (ixa >= 0 && ixb < g.W) {
+          copy_floats(dd, src, u.count);
+        } else {
+          for (int j = 0; j < u.count; ++j) {
+            const int ix = ixa + (u.ci + j) / cig;
+            dd[j] = ix >= 0 && ix < g.W ? src[j] : 0.f;
+          }
+        }
+      }
+    }
+  }
+};
+
+// dst[k·stride + j] = dy[pixel k0 + k, gi·cog + c0 + j] for j < cols, zero for cols ≤ j < stride.
+void pack_dy(const ConvGeom& g, const float* dy, int gi, long k0, int kc, int c0, int cols, float* dst,
+             int stride) {
+  const float* src = dy + k0 * g.Cout + gi * g.cout_g() + c0;
+  for (int k = 0; k < kc; ++k, src += g.Cout) {
+    float* d = dst + long(k) * stride;
+    copy_floats(d, src, cols);
+    for (int j = cols; j < stride; ++j) d[j] = 0.f;
+  }
+}
+
+}  // namespace
+
+// dw[(ky,kx,ci)][co] += Σ_pixels X[(ky,kx,ci)][pixel] · dy[pixel][co], per group. Pixels are split into
+// nc fixed chunks (by shape); chunk ch accumulates its own partial sum, and the partials are added in
+// chunk order. With few output channels (cog ≤ one vector) the product is computed transposed,
+// dwᵀ = dyᵀ·Xᵀ, so the wide dimension (ky,kx,ci) fills the vector registers.
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw) {
   g.validate();
   if (g.depthwise()) return depthwise_backward_weights(g, x, dy, dw);
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
-  const int s = g.stride, pd = g.pad;
   const long P = long(g.N) * Ho * Wo;
   const int Mw = g.KH * g.KW * cig;  // rows (ky, kx, ci) of the weight gradient of one group
   const long wg = long(Mw) * cog;
@@ -230,95 +312,57 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
   nc = std::max<long>(1, std::min<long>(nc, kPartialBudget / wg));
   const long CH = (P + nc - 1) / nc;
   nc = (P + CH - 1) / CH;
-  const std::vector<Panel> panels = make_panels(cog);
-  float* part = thread_scratch(6).get(size_t(nc * wg));
+  const bool transposed = cog <= L && Mw > cog;
+  // Normal: rows (ky,kx,ci), panels over co. Transposed: rows co, panels over (ky,kx,ci).
+  const std::vector<Panel> panels = make_panels(transposed ? Mw : cog);
+  const int rows = transposed ? cog : Mw;
+  float* part = thread_scratch(6).get(size_t(nc * wg));  // [ch][rows][cols]
   const bool par = g.macs() > 2e5;
-
-  // Runs of consecutive rows of a row tile that are contiguous in the input: one kernel row of taps
-  // (groups == 1) or one tap (groups > 1). A run starts at tap (ky, kx), channel ci.
-  struct Run { int ky, kx, ci, count, dst; };
-
-  const int nmb = (Mw + kPackRows - 1) / kPackRows;
-  const int ngrp = (nmb + kPackGroup - 1) / kPackGroup;
   long btot = 0;
   for (const Panel& pn : panels) btot += long(kKBlock) * pn.nr();
+  // Packed A: kPackRows rows per pixel (normal), or the co of dy padded to one vector (transposed).
+  const int astride = transposed ? L : kPackRows;
+  const int nmb = transposed ? 1 : (Mw + kPackRows - 1) / kPackRows;
+  const int ngrp = (nmb + kPackGroup - 1) / kPackGroup;
+
   for (int gi = 0; gi < g.groups; ++gi) {
 #pragma omp parallel for schedule(dynamic, 1) if (par)
     for (long it = 0; it < nc * ngrp; ++it) {
       const long ch = it / ngrp;
       const int mb0 = int(it % ngrp) * kPackGroup, mb1 = std::min(nmb, mb0 + kPackGroup);
       float* bp = thread_scratch(2).get(size_t(btot));
-      float* ap = thread_scratch(3).get(size_t(kKBlock) * kPackRows);
-      auto& base = tl_vec<std::vector<long>>(0);  // per pixel of the block: offset of its image
-      auto& iy0 = tl_vec<std::vector<int>>(2);
-      auto& ix0 = tl_vec<std::vector<int>>(3);
-      base.resize(kKBlock);
-      iy0.resize(kKBlock);
-      ix0.resize(kKBlock);
-      std::vector<Run> runs;
+      float* ap = thread_scratch(3).get(size_t(kKBlock) * astride + kMaxMR);
+      PatchPacker pk{g, x, gi, cig, {}, {}, {}, {}};
       const long pend = std::min(P, (ch + 1) * CH);
       for (long k0 = ch * CH; k0 < pend; k0 += kKBlock) {
         const int kc = int(std::min<long>(kKBlock, pend - k0));
-        int ox = int(k0 % Wo), oy = int(k0 / Wo % Ho), n = int(k0 / (long(Wo) * Ho));
-        for (int k = 0; k < kc; ++k) {
-          iy0[k] = oy * s - pd;
-          ix0[k] = ox * s - pd;
-          base[k] = (long(n) * g.H * g.W) * g.Cin + gi * cig;
-          if (++ox == Wo) {
-            ox = 0;
-            if (++oy == Ho) oy = 0, ++n;
-          }
-          const float* src = dy + (k0 + k) * g.Cout + gi * cog;
-          float* d = bp;
-          for (const Panel& pn : panels) {
-            float* dd = d + long(k) * pn.nr();
-            copy_floats(dd, src + pn.n0, pn.ncols);
-            for (int j = pn.ncols; j < pn.nr(); ++j) dd[j] = 0.f;
-            d += long(kKBlock) * pn.nr();
-          }
+        const bool acc = k0 != ch * CH;
+        pk.set_pixels(k0, kc);
+        // B panels: dy columns (normal) or X rows (transposed).
+        float* b = bp;
+        for (const Panel& pn : panels) {
+          if (transposed)
+            pk.pack(pn.n0, pn.ncols, b, pn.nr());
+          else
+            pack_dy(g, dy, gi, k0, kc, pn.n0, pn.ncols, b, pn.nr());
+          b += long(kKBlock) * pn.nr();
         }
+        if (transposed) pack_dy(g, dy, gi, k0, kc, 0, cog, ap, astride);
         for (int mb = mb0; mb < mb1; ++mb) {
-          const int m0 = mb * kPackRows, mrows = std::min(kPackRows, Mw - m0);
-          runs.clear();
-          for (int m = 0; m < mrows;) {
-            const int r = m0 + m, tap = r / cig, ci = r % cig;
-            const int ky = tap / g.KW, kx = tap % g.KW;
-            const int cnt = std::min(mrows - m, g.groups == 1 ? (g.KW - kx) * cig - ci : cig - ci);
-            runs.push_back({ky, kx, ci, cnt, m});
-            m += cnt;
-          }
-          for (int k = 0; k < kc; ++k) {
-            float* d = ap + long(k) * kPackRows;
-            for (int m = mrows; m < kPackRows; ++m) d[m] = 0.f;
-            for (const Run& u : runs) {
-              const int iy = iy0[k] + u.ky;
-              float* dd = d + u.dst;
-              if (iy < 0 || iy >= g.H) {
-                for (int j = 0; j < u.count; ++j) dd[j] = 0.f;
-                continue;
-              }
-              const int ixa = ix0[k] + u.kx, ixb = ix0[k] + u.kx + (u.ci + u.count - 1) / cig;
-              const float* src = x + base[k] + (long(iy) * g.W + ixa) * g.Cin + u.ci;
-              if (ixa >= 0 && ixb < g.W) {
-                copy_floats(dd, src, u.count);
-              } else {
-                for (int j = 0; j < u.count; ++j) {
-                  const int ix = ixa + (u.ci + j) / cig;
-                  dd[j] = ix >= 0 && ix < g.W ? src[j] : 0.f;
-                }
-              }
-            }
-          }
-          const float* b = bp;
+          const int m0 = transposed ? 0 : mb * kPackRows;
+          const int mrows = transposed ? cog : std::min(kPackRows, Mw - m0);
+          if (!transposed) pk.pack(m0, mrows, ap, astride);
+          const float* bb = bp;
           for (const Panel& pn : panels) {
             const int mr = pn.mr();
             for (int t = 0; t < mrows; t += mr) {
               const int tr = std::min(mr, mrows - t);
               float* c[kMaxMR];
-              for (int m = 0; m < tr; ++m) c[m] = part + ch * wg + long(m0 + t + m) * cog + pn.n0;
-              run_packed(pn, kc, ap + t, kPackRows, b, c, tr, k0 != ch * CH);
+              const long ldp = transposed ? Mw : cog;
+              for (int m = 0; m < tr; ++m) c[m] = part + ch * wg + long(m0 + t + m) * ldp + pn.n0;
+              run_packed(pn, kc, ap + t, astride, bb, c, tr, acc);
             }
-            b += long(kKBlock) * pn.nr();
+            bb += long(kKBlock) * pn.nr();
           }
         }
       }
@@ -326,18 +370,28 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
     // dw += part[0] + part[1] + ... in chunk order, element by element (contiguous streams).
     constexpr int kRows = 16;
 #pragma omp parallel for schedule(static) if (par)
-    for (int m0 = 0; m0 < Mw; m0 += kRows) {
-      const int m1 = std::min(Mw, m0 + kRows);
-      float* acc = part + long(m0) * cog;
-      const long cnt = long(m1 - m0) * cog;
+    for (int r0 = 0; r0 < rows; r0 += kRows) {
+      const int r1 = std::min(rows, r0 + kRows);
+      const int cols = transposed ? Mw : cog;
+      float* a = part + long(r0) * cols;
+      const long cnt = long(r1 - r0) * cols;
       for (long ch = 1; ch < nc; ++ch) {
-        const float* q = part + ch * wg + long(m0) * cog;
-        for (long i = 0; i < cnt; ++i) acc[i] += q[i];
+        const float* q = part + ch * wg + long(r0) * cols;
+        for (long i = 0; i < cnt; ++i) a[i] += q[i];
       }
-      for (int m = m0; m < m1; ++m) {
+      if (!transposed) {
+        for (int m = r0; m < r1; ++m) {
+          float* d = dw + long(m) * g.Cout + gi * cog;
+          const float* am = part + long(m) * cog;
+          for (int co = 0; co < cog; ++co) d[co] += am[co];
+        }
+      }
+    }
+    if (transposed) {
+#pragma omp parallel for schedule(static) if (par)
+      for (int m = 0; m < Mw; ++m) {
         float* d = dw + long(m) * g.Cout + gi * cog;
-        const float* a = part + long(m) * cog;
-        for (int co = 0; co < cog; ++co) d[co] += a[co];
+        for (int co = 0; co < cog; ++co) d[co] += part[long(co) * Mw + m];
       }
     }
   }
