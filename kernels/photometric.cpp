@@ -1,5 +1,7 @@
 #include "kernels/photometric.h"
 
+#include <xsimd/xsimd.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
@@ -52,16 +54,14 @@ void color_l1_forward(int64_t P, int C, const float* a, const float* b, float* c
 
 void color_l1_backward(int64_t P, int C, const float* a, const float* b, const float* dc, float* da, float* db) {
   check_positive("color_l1_backward", {P, C});
-  const int64_t E = P * C;
-  const int64_t chunk = 4096 * int64_t(C);  // element blocks that are whole pixels
-  const int64_t blocks = (E + chunk - 1) / chunk;
 #pragma omp parallel for schedule(static)
-  for (int64_t k = 0; k < blocks; ++k) {
-    const int64_t e0 = k * chunk, e1 = std::min(E, e0 + chunk);
-    for (int64_t e = e0; e < e1; ++e) {
-      float g = dc[e / C] * sgn(a[e] - b[e]);
-      if (da) da[e] += g;
-      if (db) db[e] -= g;
+  for (int64_t p = 0; p < P; ++p) {
+    const float g = dc[p];
+    for (int k = 0; k < C; ++k) {
+      const int64_t e = p * C + k;
+      const float t = g * sgn(a[e] - b[e]);
+      if (da) da[e] += t;
+      if (db) db[e] -= t;
     }
   }
 }
@@ -90,25 +90,68 @@ void color_l1_backward_ref(int64_t P, int C, const T* a, const T* b, const T* dc
 // ---------------------------------------------------------------------------------------------------
 // Edge-aware smoothness.
 
+namespace {
+
+using fbatch = xsimd::batch<float, xsimd::default_arch>;
+constexpr int kLanes = int(fbatch::size);
+constexpr int kSmoothBand = 16;
+
+// t[u] = k·λ(p_u)·sgn(d(p_u) − d(q_u)) (or λ·|d(p_u) − d(q_u)| when `abs_term`) for the n pixel pairs
+// p_u = p0 + u, q_u = p_u + dq: λ = exp(−mean_ch |I(p) − I(q)|)·w(p). Vectorised exp over the row.
+void edge_row(const float* d, const float* img, const float* w, int C, int64_t p0, int64_t dq, int n, float k,
+              bool abs_term, float* e, float* t) {
+  for (int u = 0; u < n; ++u) {
+    const float* a = img + (p0 + u) * C;
+    const float* b = img + (p0 + u + dq) * C;
+    float acc = std::abs(a[0] - b[0]);
+    for (int c = 1; c < C; ++c) acc += std::abs(a[c] - b[c]);
+    e[u] = acc;
+  }
+  const float invc = 1.0f / float(C);
+  int u = 0;
+  for (; u + kLanes <= n; u += kLanes) {
+    fbatch lam = xsimd::exp(-(fbatch::load_unaligned(e + u) * fbatch(invc)));
+    if (w) lam = lam * fbatch::load_unaligned(w + p0 + u);
+    fbatch dp = fbatch::load_unaligned(d + p0 + u), dqv = fbatch::load_unaligned(d + p0 + u + dq);
+    fbatch diff = dp - dqv;
+    fbatch f = abs_term ? xsimd::abs(diff)
+                        : xsimd::select(diff > fbatch(0.0f), fbatch(1.0f), fbatch(0.0f)) -
+                              xsimd::select(diff < fbatch(0.0f), fbatch(1.0f), fbatch(0.0f));
+    (fbatch(k) * lam * f).store_unaligned(t + u);
+  }
+  for (; u < n; ++u) {
+    float lam = std::exp(-(e[u] * invc));
+    if (w) lam = lam * w[p0 + u];
+    const float diff = d[p0 + u] - d[p0 + u + dq];
+    const float f = abs_term ? std::abs(diff) : sgn(diff);
+    t[u] = k * lam * f;
+  }
+}
+
+}  // namespace
+
 double smoothness_forward(int N, int H, int W, int C, const float* d, const float* img, const float* w) {
   check_positive("smoothness_forward", {N, H, W, C});
   const int64_t rows = int64_t(N) * H;
   std::vector<double> sx(rows, 0.0), sy(rows, 0.0);
-#pragma omp parallel for schedule(static)
-  for (int64_t r = 0; r < rows; ++r) {
-    const int v = int(r % H);
-    const int64_t base = r * W;
-    double ax = 0, ay = 0;
-    for (int u = 0; u + 1 < W; ++u) {
-      const int64_t p = base + u;
-      ax += double(edge_weight(img, C, p, p + 1, w) * std::abs(d[p] - d[p + 1]));
-    }
-    if (v + 1 < H)
-      for (int u = 0; u < W; ++u) {
-        const int64_t p = base + u;
-        ay += double(edge_weight(img, C, p, p + W, w) * std::abs(d[p] - d[p + W]));
+#pragma omp parallel
+  {
+    std::vector<float> e(W), t(W);
+#pragma omp for schedule(static)
+    for (int64_t r = 0; r < rows; ++r) {
+      const int v = int(r % H);
+      const int64_t base = r * W;
+      double ax = 0, ay = 0;
+      if (W > 1) {
+        edge_row(d, img, w, C, base, 1, W - 1, 1.0f, true, e.data(), t.data());
+        for (int u = 0; u + 1 < W; ++u) ax += double(t[u]);
       }
-    sx[r] = ax, sy[r] = ay;
+      if (v + 1 < H) {
+        edge_row(d, img, w, C, base, W, W, 1.0f, true, e.data(), t.data());
+        for (int u = 0; u < W; ++u) ay += double(t[u]);
+      }
+      sx[r] = ax, sy[r] = ay;
+    }
   }
   double tx = 0, ty = 0;
   for (int64_t r = 0; r < rows; ++r) tx += sx[r], ty += sy[r];
@@ -124,30 +167,35 @@ void smoothness_backward(int N, int H, int W, int C, const float* d, const float
   if (!dd) return;
   const float kx = W > 1 ? float(g / (double(N) * H * (W - 1))) : 0.0f;
   const float ky = H > 1 ? float(g / (double(N) * (H - 1) * W)) : 0.0f;
-  const int64_t rows = int64_t(N) * H;
+  const int bands = (H + kSmoothBand - 1) / kSmoothBand;
+  const int64_t units = int64_t(N) * bands;
 #pragma omp parallel
   {
-    std::vector<float> tx(W), ty_up(W), ty(W);
+    // t(p) = k·λ(p)·sgn(∂d(p)) for the differences starting at row v (tx, ty) and at row v − 1 (ty_up).
+    std::vector<float> e(W), tx(W, 0.0f), ty(W, 0.0f), ty_up(W, 0.0f);
 #pragma omp for schedule(static)
-    for (int64_t r = 0; r < rows; ++r) {
-      const int v = int(r % H);
-      const int64_t base = r * W;
-      // t(p) = k·λ(p)·sgn(∂d(p)) for the differences starting at this row (tx, ty) and the row above (ty_up).
-      for (int u = 0; u + 1 < W; ++u) {
-        const int64_t p = base + u;
-        tx[u] = kx * edge_weight(img, C, p, p + 1, w) * sgn(d[p] - d[p + 1]);
-      }
-      for (int u = 0; u < W; ++u) {
-        const int64_t p = base + u;
-        ty[u] = v + 1 < H ? ky * edge_weight(img, C, p, p + W, w) * sgn(d[p] - d[p + W]) : 0.0f;
-        ty_up[u] = v >= 1 ? ky * edge_weight(img, C, p - W, p, w) * sgn(d[p - W] - d[p]) : 0.0f;
-      }
-      for (int u = 0; u < W; ++u) {
-        float acc = u + 1 < W ? tx[u] : 0.0f;
-        if (u >= 1) acc -= tx[u - 1];
-        acc += ty[u];
-        acc -= ty_up[u];
-        dd[base + u] += acc;
+    for (int64_t unit = 0; unit < units; ++unit) {
+      const int n = int(unit / bands), r0 = int(unit % bands) * kSmoothBand, r1 = std::min(H, r0 + kSmoothBand);
+      const int64_t img0 = int64_t(n) * H * W;
+      if (r0 >= 1)
+        edge_row(d, img, w, C, img0 + int64_t(r0 - 1) * W, W, W, ky, false, e.data(), ty_up.data());
+      else
+        std::fill(ty_up.begin(), ty_up.end(), 0.0f);
+      for (int v = r0; v < r1; ++v) {
+        const int64_t base = img0 + int64_t(v) * W;
+        if (W > 1) edge_row(d, img, w, C, base, 1, W - 1, kx, false, e.data(), tx.data());
+        if (v + 1 < H)
+          edge_row(d, img, w, C, base, W, W, ky, false, e.data(), ty.data());
+        else
+          std::fill(ty.begin(), ty.end(), 0.0f);
+        for (int u = 0; u < W; ++u) {
+          float acc = u + 1 < W ? tx[u] : 0.0f;
+          if (u >= 1) acc -= tx[u - 1];
+          acc += ty[u];
+          acc -= ty_up[u];
+          dd[base + u] += acc;
+        }
+        std::swap(ty, ty_up);
       }
     }
   }
