@@ -3,6 +3,7 @@
 // points. Compare with `python3 bench/torch_models.py` (PyTorch, 2 threads, channels-last) run in the
 // same session:  OMP_NUM_THREADS=2 ./bench_models --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include "engine/gradcheck.h"
 #include "engine/ops.h"
@@ -14,6 +15,12 @@ using namespace mondi;
 using namespace mondi::model;
 
 namespace {
+
+double process_cpu_seconds() {
+  rusage r{};
+  getrusage(RUSAGE_SELF, &r);
+  return double(r.ru_utime.tv_sec + r.ru_stime.tv_sec) + 1e-6 * double(r.ru_utime.tv_usec + r.ru_stime.tv_usec);
+}
 
 void run(benchmark::State& st, bool student, bool kitti) {
   const int H = kitti ? 352 : 480, W = kitti ? 1216 : 640;
@@ -27,11 +34,20 @@ void run(benchmark::State& st, bool student, bool kitti) {
   for (int64_t i = 0; i < z.numel(); ++i)
     if (r.uniform(i) < p) z.data<float>()[i] = float(1 + (far - 1) * r.uniform(i + z.numel())), v.data<float>()[i] = 1;
   Tensor K = Tensor::from({1, 3, 3}, std::vector<float>{float(0.9 * W), 0, float(W / 2), 0, float(0.9 * W), float(H / 2), 0, 0, 1});
+  {
+    NoGrad ng;  // warm-up: the first forward fills the allocator's pools (page faults)
+    net.forward(constant(image), constant(z), constant(v), K);
+  }
+  double cpu = 0;
   for (auto _ : st) {
+    const double c0 = process_cpu_seconds();
     NoGrad ng;
     Var out = net.forward(constant(image), constant(z), constant(v), K);
     benchmark::DoNotOptimize(out.value().raw());
+    cpu += process_cpu_seconds() - c0;
   }
+  // CPU seconds of all threads per forward: on a loaded machine, wall time / 2 threads is misleading.
+  st.counters["proc_cpu_s"] = cpu / double(st.iterations());
   st.SetLabel(std::string(student ? "student " : "kbnet ") + std::to_string(H) + "x" + std::to_string(W));
 }
 

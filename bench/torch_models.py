@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
 """PyTorch timing of our torch definition of the student and KBNet (tools/torch_models.py) on the
 inputs of bench/bench_models.cpp: batch 1, 480x640 (VOID config) and 352x1216 (KITTI config),
-torch.no_grad, 2 threads, channels-last memory format. Prints the median of --reps runs per model.
+torch.no_grad, 2 threads, channels-last memory format. Prints the median wall time and the CPU time of
+all threads (getrusage; comparable on a loaded machine) of --reps runs per model, after one warm-up.
 
   python3 bench/torch_models.py [--reps 5] [--threads 2] [--no_channels_last]
 """
 import argparse
+import resource
 import os
 import sys
 import time
@@ -40,15 +42,18 @@ def main():
             tm.synthetic_weights(net, 0)
             net = net.to(memory_format=mf)
             x = [image.to(memory_format=mf), z.to(memory_format=mf), v.to(memory_format=mf), K]
-            times = []
+            times, cpus = [], []
             with torch.no_grad():
                 net(*x)  # warm-up
                 for _ in range(a.reps):
+                    r0 = resource.getrusage(resource.RUSAGE_SELF)
                     t0 = time.perf_counter()
                     net(*x)
                     times.append(time.perf_counter() - t0)
-            print("%-8s %4dx%-4d median %.3f s  (min %.3f, max %.3f, %d reps)" %
-                  (name, H, W, float(np.median(times)), min(times), max(times), a.reps))
+                    r1 = resource.getrusage(resource.RUSAGE_SELF)
+                    cpus.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+            print("%-8s %4dx%-4d median %.3f s wall, %.3f s CPU (all threads)  (wall min %.3f, max %.3f, %d reps)" %
+                  (name, H, W, float(np.median(times)), float(np.median(cpus)), min(times), max(times), a.reps))
             sys.stdout.flush()
 
 
