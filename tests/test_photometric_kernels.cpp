@@ -75,7 +75,8 @@ struct Dims {
 // ------------------------------------------------------------------------------------------------ SSIM
 
 TEST_CASE("ssim fast kernel matches the float64 reference (forward and backward, both scores)") {
-  const Dims shapes[] = {{1, 2, 2, 3}, {2, 7, 9, 3}, {1, 5, 3, 5}, {2, 37, 41, 3}, {1, 70, 23, 1}, {1, 33, 64, 3}};
+  const Dims shapes[] = {{1, 2, 2, 3}, {2, 7, 9, 3}, {1, 5, 3, 5}, {2, 37, 41, 3}, {1, 70, 23, 1},
+                         {1, 33, 64, 3}, {2, 2, 2, 1}, {1, 3, 17, 1}, {1, 40, 2, 1}, {1, 65, 3, 3}};
   for (SsimScore mode : {SsimScore::ReferenceClampedSum, SsimScore::PaperOneMinusMean})
     for (const Dims& d : shapes) {
       CAPTURE(d.N); CAPTURE(d.H); CAPTURE(d.W); CAPTURE(d.C); const int mode_id = int(mode); CAPTURE(mode_id);

@@ -56,7 +56,8 @@ void check_against_reference(PoolKind kind, const Dims& d, int s, const std::vec
 }  // namespace
 
 TEST_CASE("pool fast kernel equals the reference exactly (values, indices, backward) on tie-heavy data") {
-  const Dims shapes[] = {{1, 7, 9, 1}, {2, 5, 3, 3}, {1, 1, 1, 1}, {2, 41, 37, 1}, {1, 70, 19, 2}, {1, 33, 64, 1}};
+  const Dims shapes[] = {{1, 7, 9, 1}, {2, 5, 3, 3}, {1, 1, 1, 1}, {2, 41, 37, 1}, {1, 70, 19, 2},
+                         {1, 33, 64, 1}, {1, 40, 1, 1}, {1, 1, 40, 3}};
   for (const Dims& d : shapes)
     for (int s : {1, 3, 5, 7, 9, 15, 17, 29, 31})
       for (PoolKind kind : {PoolKind::Max, PoolKind::MinNonZero})
