@@ -14,7 +14,7 @@
 // lexicographically, so the separable result is exactly the row-major-first winner of the 2-D window.
 // Fast backward: scatter per (image, band of ≥ 2⌊s/2⌋ rows) in two phases (even bands, then odd bands),
 // so concurrently processed bands never write the same source element and the order of additions is
-// fixed by the shape. Forward overwrites y and arg (arg may be null); backward ADDS into dx.
+// fixed by the shape (for C = 1, runs of consecutive outputs with the same source are summed first). Forward overwrites y and arg (arg may be null); backward ADDS into dx.
 // Results are bitwise identical for any OpenMP thread count. H·W must be < 2^24.
 #include <cstdint>
 
