@@ -85,12 +85,13 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y)
       const int mend = std::min(P, (blk + 1) * kRowBlock);
       for (int m0 = blk * kRowBlock; m0 < mend; m0 += mr) {
         const int mrows = std::min(mr, mend - m0);
-        for (int m = 0; m < mrows; ++m) {
-          const int pix = m0 + m;
-          oxv[m] = pix % Wo;
-          oyv[m] = pix / Wo % Ho;
-          nb[m] = pix / (Wo * Ho);
-          c[m] = y + long(pix) * g.Cout + gi * cog + pn.n0;
+        for (int m = 0, ox = m0 % Wo, oy = m0 / Wo % Ho, n = m0 / (Wo * Ho); m < mrows; ++m) {
+          oxv[m] = ox, oyv[m] = oy, nb[m] = n;
+          c[m] = y + long(m0 + m) * g.Cout + gi * cog + pn.n0;
+          if (++ox == Wo) {
+            ox = 0;
+            if (++oy == Ho) oy = 0, ++n;
+          }
         }
         int nseg = 0;
         for (int ky = 0; ky < g.KH; ++ky) {
@@ -171,12 +172,13 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
           const int mend = std::min(Mc, (blk + 1) * kRowBlock);
           for (int m0 = blk * kRowBlock; m0 < mend; m0 += mr) {
             const int mrows = std::min(mr, mend - m0);
-            for (int m = 0; m < mrows; ++m) {
-              const int q = m0 + m;
-              ixv[m] = rx + s * (q % Wc);
-              iyv[m] = ry + s * (q / Wc % Hc);
-              nb[m] = q / (Wc * Hc);
-              c[m] = dx + ((long(nb[m]) * g.H + iyv[m]) * g.W + ixv[m]) * g.Cin + gi * cig + pn.n0;
+            for (int m = 0, i = m0 % Wc, j = m0 / Wc % Hc, n = m0 / (Wc * Hc); m < mrows; ++m) {
+              ixv[m] = rx + s * i, iyv[m] = ry + s * j, nb[m] = n;
+              c[m] = dx + ((long(n) * g.H + iyv[m]) * g.W + ixv[m]) * g.Cin + gi * cig + pn.n0;
+              if (++i == Wc) {
+                i = 0;
+                if (++j == Hc) j = 0, ++n;
+              }
             }
             int nseg = 0;
             for (int ky : kys) {
