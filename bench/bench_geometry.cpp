@@ -3,6 +3,8 @@
 // minimal traffic listed per kernel below, counting read-modify-write outputs twice) and "of_triad"
 // (GB/s as a fraction of the STREAM-triad bandwidth measured by BM_stream_triad in this same program,
 // a[i] = b[i] + s·c[i] on 3×64 MiB with all threads, best of 10, 12 bytes per element).
+// "cpu_ms" is the CPU time of all threads per call: on a time-shared machine it is the robust cost
+// measure (run with OMP_WAIT_POLICY=passive so idle OpenMP threads do not spin).
 // Coordinates mimic a warp: identity + up to ±4 px of smooth motion, ~3% of samples outside the image.
 //   run: build-geometry/bench/bench_geometry --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -10,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -85,16 +88,25 @@ double triad_bytes_per_second() {
   return best;
 }
 
+double process_cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 // Runs `body` per iteration; sets the rate counters from the measured wall time.
 template <class F> void run(benchmark::State& state, double pixels, double bytes, F body) {
   const double triad = triad_bytes_per_second();
-  double secs = 0;
+  double secs = 0, cpu = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = process_cpu_seconds();
     body();
+    cpu += process_cpu_seconds() - c0;
     secs += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   const double it = double(state.iterations());
+  state.counters["cpu_ms"] = 1e3 * cpu / it;  // CPU time of all threads per call (robust to time-sharing)
   state.counters["Mpix/s"] = pixels * it / secs / 1e6;
   state.counters["GB/s"] = bytes * it / secs / 1e9;
   state.counters["of_triad"] = bytes * it / secs / triad;

@@ -6,8 +6,8 @@ bench/bench_geometry.cpp (same coordinate pattern: identity + smooth motion of a
   grid_sample fwd+bwd    forward + backward to image and grid
   reproject fwd / +bwd   the reference's backproject -> K~T -> divide by (z + 1e-7), pixel coords
 
-Usage: /usr/bin/python3 bench/torch_geometry.py [threads=2] [repetitions=10]; prints the median and
-the minimum wall time per op in ms.
+Usage: OMP_WAIT_POLICY=passive /usr/bin/python3 bench/torch_geometry.py [threads=2] [repetitions=10];
+prints the median and minimum wall time and the median CPU time (all threads) per op in ms.
 """
 import math
 import sys
@@ -38,13 +38,15 @@ T[:, 2, 3] = 0.1
 
 def timeit(fn):
     fn()
-    ts = []
+    ts, cs = [], []
     for _ in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         ts.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
     ts.sort()
-    return 1e3 * ts[len(ts) // 2], 1e3 * ts[0]
+    cs.sort()
+    return 1e3 * ts[len(ts) // 2], 1e3 * ts[0], 1e3 * cs[len(cs) // 2]
 
 
 def gs_fwd():
@@ -85,8 +87,9 @@ def rp_fwd_bwd():
     reproject(d).backward(dco)
 
 
-print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {reps} repetitions, median / min ms")
+print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {reps} repetitions: wall median / min ms,"
+      " median CPU ms of all threads")
 for name, fn in [("grid_sample_fwd", gs_fwd), ("grid_sample_fwd_bwd", gs_fwd_bwd), ("reproject_fwd", rp_fwd),
                  ("reproject_fwd_bwd", rp_fwd_bwd)]:
-    med, best = timeit(fn)
-    print(f"{name:24s} {med:9.2f} {best:9.2f}")
+    med, best, cpu = timeit(fn)
+    print(f"{name:24s} {med:9.2f} {best:9.2f} {cpu:9.2f}")
