@@ -365,6 +365,19 @@ TEST_CASE("teacher-output check masks or rejects bad maps") {
                        std::runtime_error);
 }
 
+TEST_CASE("teacher output names follow the reference layout") {
+  auto n = teacher_output_names({"data/void/seq_a/sparse_depth/1.png", "data/void/seq_b/sparse_depth/2.png"});
+  REQUIRE(n.size() == 2);
+  CHECK(n[0] == "seq_a/1.png");
+  CHECK(n[1] == "seq_b/2.png");
+  auto k = teacher_output_names({"/k/drive_1/proj_depth/velodyne_raw/image_02/5.png",
+                                 "/k/drive_1/proj_depth/velodyne_raw/image_03/5.png"});
+  CHECK(k[0] == "image_02/5.png");
+  CHECK(teacher_output_names({"a/x.png"})[0] == "x.png");
+  CHECK_THROWS_WITH_AS(teacher_output_names({"a/sparse_depth/1.png", "a/1.png"}), doctest::Contains("same output name"),
+                       std::runtime_error);
+}
+
 TEST_CASE("teachers on the shared real frames (simulated VIO corners)") {
   namespace fs = std::filesystem;
   const fs::path dir = fs::path(MONDI_SHARED_DIR) / "data" / "sun3d-studyroom";

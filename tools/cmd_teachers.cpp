@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -29,34 +28,6 @@ std::string format_duration(double s) {
   else if (s < 3600) std::snprintf(b, sizeof b, "%dm%02ds", int(s) / 60, int(s) % 60);
   else std::snprintf(b, sizeof b, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
   return b;
-}
-
-// Output path of frame i: the sparse-depth path relative to the deepest folder shared by all sparse
-// paths, with any folder named "sparse_depth" dropped (VOID: <seq>/sparse_depth/<ts>.png -> <seq>/<ts>.png).
-std::vector<std::string> relative_outputs(const std::vector<std::string>& paths) {
-  std::vector<fs::path> ps;
-  for (auto& p : paths) ps.push_back(fs::path(p).lexically_normal());
-  fs::path common = ps[0].parent_path();
-  auto under = [](const fs::path& p, const fs::path& dir) {
-    std::string r = p.lexically_relative(dir).string();
-    return !r.empty() && r.rfind("..", 0) != 0;
-  };
-  for (auto& p : ps)
-    while (!common.empty() && !under(p.parent_path(), common)) common = common.parent_path();
-  std::vector<std::string> out;
-  std::set<std::string> seen;
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    fs::path rel = common.empty() ? ps[i].relative_path() : ps[i].lexically_relative(common);
-    fs::path kept;
-    for (auto& c : rel)
-      if (c != "sparse_depth") kept /= c;
-    kept.replace_extension(".png");
-    if (!seen.insert(kept.string()).second)
-      throw std::runtime_error("--sparse_depth_path: two entries map to the same output name " + kept.string() +
-                               " (line " + std::to_string(i + 1) + ")");
-    out.push_back(kept.string());
-  }
-  return out;
 }
 
 // The centre frame of a [t-δ | t | t+δ] triplet, or the image itself when it has the depth's width.
@@ -183,7 +154,7 @@ int run(const std::vector<std::string>& args) {
     Ks = data::read_path_list(K_list, root);
     data::check_aligned(sparse, Ks);
   }
-  const std::vector<std::string> rel = relative_outputs(sparse.paths);
+  const std::vector<std::string> rel = teachers::teacher_output_names(sparse.paths);
   std::map<std::string, std::vector<std::string>> written;
   Progress progress("teachers", sparse.size());
   for (std::size_t i = 0; i < sparse.size(); ++i) {

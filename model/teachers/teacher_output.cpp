@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
+#include <set>
 #include <stdexcept>
 
 #include "engine/npy.h"
@@ -76,6 +78,34 @@ Tensor load_teacher_map(const std::string& path, int H, int W, TeacherMapPolicy 
   TeacherMapReport r = check_teacher_map(m, H, W, path, policy);
   if (report) *report = r;
   return m;
+}
+
+std::vector<std::string> teacher_output_names(const std::vector<std::string>& sparse_paths) {
+  namespace fs = std::filesystem;
+  if (sparse_paths.empty()) return {};
+  std::vector<fs::path> ps;
+  for (auto& p : sparse_paths) ps.push_back(fs::path(p).lexically_normal());
+  auto under = [](const fs::path& p, const fs::path& dir) {
+    const std::string r = p.lexically_relative(dir).string();
+    return !r.empty() && r.rfind("..", 0) != 0;
+  };
+  fs::path common = ps[0].parent_path();
+  for (auto& p : ps)
+    while (!common.empty() && !under(p.parent_path(), common)) common = common.parent_path();
+  std::vector<std::string> out;
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const fs::path rel = common.empty() ? ps[i].relative_path() : ps[i].lexically_relative(common);
+    fs::path kept;
+    for (auto& c : rel)
+      if (c != "sparse_depth") kept /= c;
+    kept.replace_extension(".png");
+    if (!seen.insert(kept.string()).second)
+      throw std::runtime_error("teacher outputs: entries " + std::to_string(i + 1) +
+                               " and an earlier one map to the same output name " + kept.string());
+    out.push_back(kept.string());
+  }
+  return out;
 }
 
 void save_teacher_map(const std::string& path, const Tensor& depth_hw) { write_depth_png(path, depth_hw, 256.0); }

@@ -7,6 +7,7 @@
 // map or a size other than the expected H×W is always rejected.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "engine/tensor.h"
 
@@ -30,5 +31,11 @@ Tensor load_teacher_map(const std::string& path, int H, int W, TeacherMapPolicy 
 
 // Writes a teacher map as 16-bit PNG (value = floor(d·256), clamped to [0, 65535]).
 void save_teacher_map(const std::string& path, const Tensor& depth_hw);
+
+// Output names (relative paths) of the teacher maps of a list: each sparse-depth path relative to the
+// deepest folder shared by all of them, with folders named "sparse_depth" dropped and the extension
+// set to .png (VOID: <seq>/sparse_depth/<ts>.png -> <seq>/<ts>.png). Throws std::runtime_error when two
+// entries map to the same name.
+std::vector<std::string> teacher_output_names(const std::vector<std::string>& sparse_paths);
 
 }  // namespace mondi::teachers
