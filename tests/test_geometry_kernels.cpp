@@ -288,6 +288,12 @@ TEST_CASE("rigid reprojection: fast versus reference on random shapes, thread de
     CHECK(a1 == a);
     CHECK(gd1 == gd2);
     CHECK(gT1 == gT2);
+    // Either output may be skipped without changing the other.
+    std::vector<float> gd3(dd.size(), 0.f), gT3(16 * N, 0.f);
+    reproject_backward(N, H, W, df.data(), Kf.data(), Pf.data(), ef.data(), gd3.data(), nullptr);
+    reproject_backward(N, H, W, df.data(), Kf.data(), Pf.data(), ef.data(), nullptr, gT3.data());
+    CHECK(gd3 == gd2);
+    CHECK(gT3 == gT2);
   }
 
   const int N = 2, H = 5, W = 7;
