@@ -284,6 +284,32 @@ inline void store_channels(const bf* v, int C, float* o) {
     for (int c = 0; c < C; ++c) o[j * C + c] = tmp[c][j];
 }
 
+// c[k][j] = p[3j + k] for the L samples of a chunk (three channels, AVX-512 only).
+#if defined(__AVX512F__)
+inline void load_channels3(const float* p, bf* c) {
+  struct Tables {
+    __m512i i01[3], i2[3];
+    __mmask16 m[3];
+    Tables() {
+      for (int k = 0; k < 3; ++k) {
+        alignas(64) int32_t a[16], b[16];
+        m[k] = 0;
+        for (int j = 0; j < 16; ++j) {
+          const int q = 3 * j + k;
+          a[j] = q < 32 ? q : 0, b[j] = q >= 32 ? q - 32 : 0;
+          if (q >= 32) m[k] = __mmask16(m[k] | (1u << j));
+        }
+        i01[k] = _mm512_load_si512(a), i2[k] = _mm512_load_si512(b);
+      }
+    }
+  };
+  static const Tables t;
+  const __m512 d0 = _mm512_loadu_ps(p), d1 = _mm512_loadu_ps(p + 16), d2 = _mm512_loadu_ps(p + 32);
+  for (int k = 0; k < 3; ++k)
+    c[k] = _mm512_mask_permutexvar_ps(_mm512_permutex2var_ps(d0, t.i01[k], d1), t.m[k], t.i2[k], d2);
+}
+#endif
+
 // d[2j] += x[j], d[2j+1] += y[j].
 inline void add_pairs(const bf& x, const bf& y, float* d) {
 #if defined(__AVX512F__)
@@ -379,12 +405,17 @@ void coord_grad_rows(const SampleGeom& g, const float* image, const float* coord
         bf xs, ys;
         load_xy(coords + 2 * t, idx2, xs, ys);
         const VTap v = make_vtap(xs, ys, g);
-        bf gx(0.f), gy(0.f);
+        bf gx(0.f), gy(0.f), gos[kGatherChannels];
+#if defined(__AVX512F__)
+        if (kAvx512 && C == 3) load_channels3(dout + t * C, gos);
+        else
+#endif
+          for (int c = 0; c < C; ++c) gos[c] = gather(dout + t * C + c, idxC);
         for (int c = 0; c < C; ++c) {
           const float* ic = img + c;
           const bf nw = gather(ic, v.off[0]) * v.in[0], ne = gather(ic, v.off[1]) * v.in[1];
           const bf sw = gather(ic, v.off[2]) * v.in[2], se = gather(ic, v.off[3]) * v.in[3];
-          const bf go = gather(dout + t * C + c, idxC);
+          const bf go = gos[c];
           gx = gx + ((ne - nw) * v.s + (se - sw) * v.n) * go;
           gy = gy + ((sw - nw) * v.e + (se - ne) * v.w) * go;
         }
