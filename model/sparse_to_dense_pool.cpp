@@ -85,8 +85,8 @@ SparseToDensePool::SparseToDensePool(ParamBuilder& b, const DepthNetConfig& cfg,
       slope_(cfg.leaky_slope),
       filters_(cfg.s2d_filters) {
   int cin = int(min_sizes_.size() + max_sizes_.size());
-  b.block(prefix + ".pool_convs");
   for (int i = 0; i < cfg.s2d_convs; ++i) {
+    b.block(prefix + ".pool_convs." + std::to_string(i));
     pool_convs_.push_back(make_conv(b, prefix + ".pool_convs." + std::to_string(i), 1, cin, filters_, 1));
     cin = filters_;
   }

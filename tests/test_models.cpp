@@ -23,6 +23,8 @@ TEST_CASE("student parameter count matches spec §1.8") {
   const auto& b = net.blocks();
   CHECK(net.params().trainable_numel() == 5332463);
   CHECK(block_params(b, "sparse_to_dense_pool") == 904);
+  CHECK(block_params(b, "sparse_to_dense_pool.pool_convs.0") == 56);
+  CHECK(block_params(b, "sparse_to_dense_pool.pool_convs") == 184);
   CHECK(block_params(b, "encoder") == 1047019);
   CHECK(block_params(b, "decoder") == 4284540);
   CHECK(block_params(b, "encoder.conv0_image") == 1296);
