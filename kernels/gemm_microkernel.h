@@ -12,6 +12,7 @@
 
 #include "kernels/simd_fma.h"
 
+#include <algorithm>
 #include <vector>
 
 namespace mondi::kernels::detail {
@@ -20,11 +21,13 @@ using vfloat = xsimd::batch<float>;
 constexpr int L = int(vfloat::size);
 constexpr int kVecRegs = L >= 16 ? 32 : 16;
 constexpr int kMaxNV = 3;
-// Rows of the register tile for an NV-vector panel: MR·NV accumulators + NV B vectors + 1 broadcast.
+// Rows of the register tile for an NV-vector panel: MR·NV accumulators + NV B vectors + 1 broadcast
+// fit the register file. One-vector panels stop at 12 rows: with 16 the row pointers spill and the
+// kernel measured ~15% slower (16→16 3×3 conv, AVX-512).
 constexpr int mr_for(int nv) {
-  return kVecRegs == 32 ? (nv == 3 ? 8 : nv == 2 ? 12 : 16) : (nv == 3 ? 4 : nv == 2 ? 6 : 8);
+  return kVecRegs == 32 ? (nv == 3 ? 8 : 12) : (nv == 3 ? 4 : nv == 2 ? 6 : 8);
 }
-constexpr int kMaxMR = mr_for(1);
+constexpr int kMaxMR = std::max(mr_for(1), std::max(mr_for(2), mr_for(3)));
 
 // A column panel of the output: columns [n0, n0 + ncols) computed with nv vectors (ncols ≤ nv·L).
 struct Panel {
