@@ -2,6 +2,7 @@
 // Internal helpers for op implementations: dtype dispatch and strided index iteration.
 #include <stdexcept>
 
+#include "engine/autograd.h"
 #include "engine/tensor.h"
 
 namespace mondi {
@@ -10,6 +11,35 @@ namespace mondi {
 template <class F> decltype(auto) dispatch(DType dt, F&& f) {
   if (dt == DType::F32) return f(float{});
   return f(double{});
+}
+
+// y = f(x) element-wise, in x's dtype.
+template <class F> Tensor unary_map(const Tensor& x, F f) {
+  return dispatch(x.dtype(), [&](auto t) {
+    using T = decltype(t);
+    Tensor y = Tensor::empty(x.shape(), x.dtype());
+    const T* px = x.data<T>();
+    T* py = y.data<T>();
+    const int64_t n = x.numel();
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) py[i] = f(px[i]);
+    return y;
+  });
+}
+
+// dx += gy ⊙ d(x, y) element-wise (nothing when x needs no gradient).
+template <class D> void unary_backward(const Var& x, const Tensor& y, const Tensor& gy, D d) {
+  if (!x.requires_grad()) return;
+  dispatch(x.dtype(), [&](auto t) {
+    using T = decltype(t);
+    const T* px = x.value().data<T>();
+    const T* py = y.data<T>();
+    const T* pg = gy.data<T>();
+    T* pd = x.grad().data<T>();
+    const int64_t n = x.numel();
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) pd[i] += pg[i] * T(d(px[i], py[i]));
+  });
 }
 
 // Sums `src` (shape `from`) down to `to` (same rank, each dim equal or 1), adding into dst.

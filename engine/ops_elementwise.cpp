@@ -146,34 +146,6 @@ void check_binary(const Var& a, const Var& b, const char* what) {
                                 dtype_name(b.dtype()) + ")");
 }
 
-template <class F> Tensor unary_map(const Tensor& x, F f) {
-  return dispatch(x.dtype(), [&](auto t) {
-    using T = decltype(t);
-    Tensor y = Tensor::empty(x.shape(), x.dtype());
-    const T* px = x.data<T>();
-    T* py = y.data<T>();
-    const int64_t n = x.numel();
-#pragma omp parallel for schedule(static)
-    for (int64_t i = 0; i < n; ++i) py[i] = f(px[i]);
-    return y;
-  });
-}
-
-// dx += gy ⊙ d(x, y) elementwise.
-template <class D> void unary_backward(const Var& x, const Tensor& y, const Tensor& gy, D d) {
-  if (!x.requires_grad()) return;
-  dispatch(x.dtype(), [&](auto t) {
-    using T = decltype(t);
-    const T* px = x.value().data<T>();
-    const T* py = y.data<T>();
-    const T* pg = gy.data<T>();
-    T* pd = x.grad().data<T>();
-    const int64_t n = x.numel();
-#pragma omp parallel for schedule(static)
-    for (int64_t i = 0; i < n; ++i) pd[i] += pg[i] * d(px[i], py[i]);
-  });
-}
-
 }  // namespace
 
 Var add(const Var& a, const Var& b) {
