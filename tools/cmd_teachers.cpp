@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "engine/autograd.h"
+#include "model/depth_net_io.h"
 #include "model/teachers/teacher.h"
 #include "model/teachers/teacher_output.h"
 #include "tools/command.h"
@@ -113,7 +115,9 @@ int run(const std::vector<std::string>& args) {
                "Methods: nearest, ip_basic, ip_basic_vio, geodesic, harmonic, or all. Training triplets (image width 3W)\n"
                "use the centre frame. Outputs: <output_path>/<method>/<sparse path relative to the lists' common folder,\n"
                "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).\n"
-               "List entries (and --output_path) are relative to --root, like the input lists.");
+               "List entries (and --output_path) are relative to --root, like the input lists.\n"
+               "--checkpoint adds a trained model of this project (mondi train) as one more teacher, named\n"
+               "--checkpoint_name; it needs --image_path and --intrinsics_path.");
   std::vector<std::string> methods, check;
   std::string image_list, sparse_list, K_list, out_dir, list_prefix, root;
   bool mask = false, skip_existing = false;
@@ -128,10 +132,15 @@ int run(const std::vector<std::string>& args) {
   f.add_strings("--check", "teacher lists to validate against --sparse_depth_path instead of generating", &check, {});
   f.add_bool("--mask", "with --check: mask NaN/inf/negative pixels (report them) instead of rejecting the map", &mask,
              false);
+  std::string ckpt, ckpt_name;
+  f.add_string("--checkpoint", "a trained checkpoint of this project to run as a teacher", &ckpt, "");
+  f.add_string("--checkpoint_name", "method name (output folder and list suffix) of the --checkpoint teacher", &ckpt_name,
+               "checkpoint");
   if (!f.parse(args)) return f.exit_code();
   if (!check.empty()) return run_check(check, sparse_list, root, mask);
 
-  if (methods.empty()) throw std::invalid_argument("--method: give at least one teacher (or 'all'), or --check");
+  if (methods.empty() && ckpt.empty())
+    throw std::invalid_argument("--method: give at least one teacher (or 'all'), --checkpoint, or --check");
   if (sparse_list.empty()) throw std::invalid_argument("--sparse_depth_path is required");
   if (out_dir.empty()) throw std::invalid_argument("--output_path is required");
   std::vector<const teachers::TeacherInfo*> run_list;
@@ -140,6 +149,30 @@ int run(const std::vector<std::string>& args) {
       for (const auto& t : teachers::teacher_registry()) run_list.push_back(&t);
     else
       run_list.push_back(&teachers::find_teacher(m));
+  }
+  // A trained depth network as a teacher: image/255, raw sparse depth, v = 1[z > 0], K; batch 1.
+  std::unique_ptr<model::DepthNet> net;
+  teachers::TeacherInfo net_teacher;
+  if (!ckpt.empty()) {
+    if (K_list.empty()) throw std::invalid_argument("--checkpoint needs --intrinsics_path");
+    net = model::load_depth_net(ckpt);
+    net_teacher.name = ckpt_name;
+    net_teacher.summary = "trained checkpoint " + ckpt;
+    net_teacher.needs_image = true;
+    net_teacher.run = [&net](const Tensor& z, const Tensor& image, const Tensor& K) {
+      const int64_t H = z.dim(0), W = z.dim(1);
+      Tensor im = Tensor::empty({1, H, W, 3}), zz = Tensor::empty({1, H, W, 1}), v = Tensor::empty({1, H, W, 1});
+      const Tensor img = image.to(DType::F32), zf = z.to(DType::F32), Kf = K.to(DType::F32);
+      for (int64_t i = 0; i < H * W * 3; ++i) im.data<float>()[i] = img.data<float>()[i] / 255.0f;
+      for (int64_t i = 0; i < H * W; ++i) {
+        zz.data<float>()[i] = zf.data<float>()[i];
+        v.data<float>()[i] = zf.data<float>()[i] > 0 ? 1.0f : 0.0f;
+      }
+      NoGrad ng;
+      Var d = net->forward(constant(im), constant(zz), constant(v), Kf.reshape({1, 3, 3}));
+      return d.value().reshape({H, W}).clone();
+    };
+    run_list.push_back(&net_teacher);
   }
   bool need_image = false;
   for (auto* t : run_list) need_image = need_image || t->needs_image;
