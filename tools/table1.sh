@@ -49,7 +49,8 @@ for split in "$TR" "$TE"; do
   $MONDI teachers --method "${CLASSICAL[@]}" --image_path ${split}_image_$TPOINTS.txt \
     --sparse_depth_path ${split}_sparse_depth_$TPOINTS.txt --intrinsics_path ${split}_intrinsics_$TPOINTS.txt \
     --output_path "$DATA/teacher_output_$(basename "$split")" --output_list_prefix ${split}_teacher_output_$POINTS --skip_existing
-  $MONDI teachers --checkpoint "$OUT/teacher_kbnet/last.mondi" --checkpoint_name kbnet $(lists "$split") \
+  $MONDI teachers --checkpoint "$OUT/teacher_kbnet/last.mondi" --checkpoint_name kbnet --image_path ${split}_image_$TPOINTS.txt \
+    --sparse_depth_path ${split}_sparse_depth_$TPOINTS.txt --intrinsics_path ${split}_intrinsics_$TPOINTS.txt \
     --output_path "$DATA/teacher_output_$(basename "$split")" --output_list_prefix ${split}_teacher_output_$POINTS --skip_existing
 done
 TEACHERS=("${CLASSICAL[@]}" kbnet)
