@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "bench/bench_common.h"
 #include "engine/rng.h"
 #include "kernels/backproject.h"
 #include "kernels/grid_sample.h"
@@ -70,29 +71,9 @@ Data& data() {
   return d;
 }
 
-double triad_bytes_per_second() {
-  static double best = [] {
-    const int64_t n = int64_t(1) << 24;
-    std::vector<float> a(n), b(n, 1.0f), c(n, 2.0f);
-    double top = 0;
-    for (int rep = 0; rep < 10; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
-#pragma omp parallel for schedule(static)
-      for (int64_t i = 0; i < n; ++i) a[i] = b[i] + 0.5f * c[i];
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      benchmark::DoNotOptimize(a.data());
-      top = std::max(top, 12.0 * double(n) / s);
-    }
-    return top;
-  }();
-  return best;
-}
+using mondi::bench::triad_bytes_per_second;
 
-double process_cpu_seconds() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
-}
+using mondi::bench::process_cpu_seconds;
 
 // Runs `body` per iteration; sets the rate counters from the measured wall time.
 template <class F> void run(benchmark::State& state, double pixels, double bytes, F body) {

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "bench/bench_common.h"
 #include "engine/rng.h"
 #include "kernels/photometric.h"
 #include "kernels/pool.h"
@@ -61,23 +62,7 @@ Data& data() {
   return d;
 }
 
-double triad_bytes_per_second() {
-  static double best = [] {
-    const int64_t n = int64_t(1) << 24;
-    std::vector<float> a(n), b(n, 1.0f), c(n, 2.0f);
-    double top = 0;
-    for (int rep = 0; rep < 10; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
-#pragma omp parallel for schedule(static)
-      for (int64_t i = 0; i < n; ++i) a[i] = b[i] + 0.5f * c[i];
-      const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      benchmark::DoNotOptimize(a.data());
-      top = std::max(top, 12.0 * double(n) / sec);
-    }
-    return top;
-  }();
-  return best;
-}
+using mondi::bench::triad_bytes_per_second;
 
 // Wall-clock rate counters for `pixels` outputs and `bytes` of minimal traffic per iteration.
 void rates(benchmark::State& state, double pixels, double bytes) {
