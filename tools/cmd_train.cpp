@@ -163,26 +163,21 @@ int run(const std::vector<std::string>& args) {
   const bool kitti = dataset == "kitti";
   if (!kitti && dataset != "void") throw std::invalid_argument("--dataset: expected void or kitti, got '" + dataset + "'");
   train::TrainConfig c;
-  data::StreamLists s0;
-  s0.image = image0;
-  s0.sparse_depth = sparse0;
-  s0.ground_truth = gt0;
-  s0.intrinsics = K0;
-  s0.focal_length_baseline = fb0;
-  s0.pose = pose0;
-  s0.teachers = teachers0;
-  c.train_data.stream0 = s0;
+  auto stream = [](std::string image, std::string sparse, std::string gt, std::string K, std::string fb,
+                   std::string pose, std::vector<std::string> teachers) {
+    data::StreamLists s;
+    s.image = std::move(image);
+    s.sparse_depth = std::move(sparse);
+    s.ground_truth = std::move(gt);
+    s.intrinsics = std::move(K);
+    s.focal_length_baseline = std::move(fb);
+    s.pose = std::move(pose);
+    s.teachers = std::move(teachers);
+    return s;
+  };
+  c.train_data.stream0 = stream(image0, sparse0, gt0, K0, fb0, pose0, teachers0);
   c.train_data.root = root;
-  if (!image1.empty()) {
-    data::StreamLists s1;
-    s1.image = image1;
-    s1.sparse_depth = sparse1;
-    s1.ground_truth = gt1;
-    s1.intrinsics = K1;
-    s1.focal_length_baseline = fb1;
-    s1.teachers = teachers1;
-    c.train_data.stream1 = s1;
-  }
+  if (!image1.empty()) c.train_data.stream1 = stream(image1, sparse1, gt1, K1, fb1, "", teachers1);
   if (!val_image.empty()) {
     data::DatasetConfig v;
     v.stream0.image = val_image;
