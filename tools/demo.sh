@@ -65,8 +65,14 @@ COMMON=(--train_image0_path ${TR}_image_$POINTS.txt --train_sparse_depth0_path $
   --min_pool_sizes_sparse_to_dense_pool 5 7 9 11 13 --max_pool_sizes_sparse_to_dense_pool 15 17
   --learning_rates_depth 2e-4 --learning_schedule_depth 1000 --epoch_pose_for_ensemble 1
   --n_checkpoint $((STEPS / 2)) --n_summary $((STEPS / 2)) --seed 1)
+# "none" is the student trained with the unsupervised loss only. With the MonDi scripts' weights
+# (w_sparse_depth 0, w_smoothness 0) photometric loss alone collapses to the far depth bound within a few
+# hundred steps here, so it uses KBNet's unsupervised recipe (w_structure 0.95, w_sparse_depth 0.6,
+# w_smoothness 0.04), the loss the reference's unsupervised teachers were trained with.
+UNSUP=(--w_structure 0.95 --w_sparse_depth 0.6 --w_smoothness 0.04)
 for m in mondi mean none; do
-  $MONDI train "${COMMON[@]}" --ensemble_method $m --checkpoint_path "$OUT/$m"
+  EXTRA=(); [[ $m == none ]] && EXTRA=("${UNSUP[@]}")
+  $MONDI train "${COMMON[@]}" "${EXTRA[@]}" --ensemble_method $m --checkpoint_path "$OUT/$m"
 done
 
 echo "== 4/4 evaluation on the held-out test set (VOID protocol, 0.2-5 m)"

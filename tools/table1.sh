@@ -39,9 +39,13 @@ TRAIN=(--train_image0_path ${TR}_image_$POINTS.txt --train_sparse_depth0_path ${
   --val_image_path ${VA}_image_$POINTS.txt --val_sparse_depth_path ${VA}_sparse_depth_$POINTS.txt
   --val_intrinsics_path ${VA}_intrinsics_$POINTS.txt --val_ground_truth_path ${VA}_ground_truth_$POINTS.txt)
 
-# The learned teacher: KBNet, unsupervised (photometric + structural losses with the true poses).
+# Unsupervised training uses KBNet's recipe (w_structure 0.95, w_sparse_depth 0.6, w_smoothness 0.04):
+# with the MonDi scripts' w_sparse_depth = w_smoothness = 0 the photometric loss alone collapses to the
+# far depth bound on these small synthetic images.
+UNSUP=(--w_structure 0.95 --w_sparse_depth 0.6 --w_smoothness 0.04)
+# The learned teacher: KBNet, unsupervised with the true poses.
 if [[ ! -f $OUT/teacher_kbnet/last.mondi ]]; then
-  $MONDI train "${TRAIN[@]}" "${MODEL[@]}" --model kbnet --ensemble_method none --max_steps $TSTEPS \
+  $MONDI train "${TRAIN[@]}" "${MODEL[@]}" "${UNSUP[@]}" --model kbnet --ensemble_method none --max_steps $TSTEPS \
     --n_checkpoint $TSTEPS --n_summary 0 --checkpoint_path "$OUT/teacher_kbnet"
 fi
 CLASSICAL=(nearest ip_basic_vio geodesic harmonic)
@@ -61,7 +65,8 @@ TABLE=$OUT/table1.md
   echo "|---|---:|---:|---:|---:|"
 } > "$TABLE"
 for m in none mean median random mondi_no_beta mondi; do
-  [[ -f $OUT/$m/last.mondi ]] || $MONDI train "${TRAIN[@]}" "${MODEL[@]}" --ensemble_method $m \
+  EXTRA=(); [[ $m == none ]] && EXTRA=("${UNSUP[@]}")
+  [[ -f $OUT/$m/last.mondi ]] || $MONDI train "${TRAIN[@]}" "${MODEL[@]}" "${EXTRA[@]}" --ensemble_method $m \
     --train_teacher_output0_paths "${TL[@]}" --max_steps $STEPS --n_checkpoint $STEPS --n_summary $STEPS \
     --checkpoint_path "$OUT/$m"
   $MONDI eval --checkpoint "$OUT/$m/last.mondi" $(lists "$TE") --ground_truth_path ${TE}_ground_truth_$POINTS.txt \
