@@ -15,6 +15,7 @@
 #include "model/depth_net_io.h"
 #include "model/synthetic_weights.h"
 #include "tools/command.h"
+#include "train/data/formats.h"
 #include "tools/flags.h"
 
 namespace {
@@ -37,30 +38,8 @@ std::vector<std::string> read_list(const std::string& path, const char* flag) {
 
 // 3×3 intrinsics from a .npy file or a text file of 9 numbers.
 Tensor read_intrinsics(const std::string& path) {
-  Tensor K;
-  if (path.size() > 4 && path.substr(path.size() - 4) == ".npy") {
-    K = load_npy(path, DType::F64);
-  } else {
-    std::ifstream f(path);
-    if (!f) throw std::invalid_argument("intrinsics " + path + ": cannot open file");
-    std::vector<double> v;
-    std::string tok;
-    while (f >> tok) {
-      std::size_t used = 0;
-      double x = 0;
-      try {
-        x = std::stod(tok, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != tok.size()) throw std::invalid_argument("intrinsics " + path + ": '" + tok + "' is not a number");
-      v.push_back(x);
-    }
-    if (v.size() != 9) throw std::invalid_argument("intrinsics " + path + ": expected 9 numbers, got " + std::to_string(v.size()));
-    K = Tensor::from({3, 3}, v);
-  }
-  if (K.numel() != 9) throw std::invalid_argument("intrinsics " + path + ": expected a 3x3 matrix, got " + shape_str(K.shape()));
-  std::vector<double> k = K.to_vector();
+  const data::Mat3 m = data::read_intrinsics(path);
+  const std::vector<double> k(m.begin(), m.end());
   for (double x : k)
     if (!std::isfinite(x)) throw std::invalid_argument("intrinsics " + path + ": non-finite entry");
   if (!(k[0] > 0) || !(k[4] > 0) || k[6] != 0 || k[7] != 0 || k[8] != 1)
