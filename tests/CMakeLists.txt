@@ -18,3 +18,9 @@ foreach(src ${test_srcs})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
 endforeach()
+
+# test_cli drives the built `mondi` binary the way a user does.
+if(TARGET mondi AND TARGET test_cli)
+  add_dependencies(test_cli mondi)
+  target_compile_definitions(test_cli PRIVATE MONDI_BIN="$<TARGET_FILE:mondi>")
+endif()

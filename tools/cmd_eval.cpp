@@ -83,7 +83,7 @@ int run(const std::vector<std::string>& args) {
                256);
   f.add_double("--prediction_scale", "PNG value per metre of the predictions", &pred_scale, 256);
   f.add_string("--output_csv", "per-image metrics CSV (one row per prediction list and image)", &csv, "");
-  f.add_string("--error_map_path", "folder for colour-mapped |pred - gt| PNGs (black = not evaluated)", &err_dir, "");
+  f.add_string("--error_map_path", "folder for colour-mapped |pred - gt| PNGs, one subfolder per list or checkpoint (black = not evaluated)", &err_dir, "");
   f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &err_max, 0.5);
   f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
   if (!f.parse(args)) return f.exit_code();
@@ -167,6 +167,22 @@ int run(const std::vector<std::string>& args) {
                   100 * c.negative_flip[j]);
     cong.clear();
   };
+  // <error_map_path>/<stem of the list or checkpoint>/<index>.png: |pred - gt| in turbo, black outside the range.
+  auto write_error_map = [&](const std::string& source, size_t i, const Tensor& p) {
+    if (err_dir.empty()) return;
+    if (!gt_maps[i].defined()) gt_maps[i] = read_map(gt.paths[i], gt_scale);
+    Tensor mask;
+    Tensor e = eval::abs_error_map(p, gt_maps[i], range, &mask);
+    fs::path dir = fs::path(err_dir) / fs::path(source).stem();
+    fs::create_directories(dir);
+    char name[32];
+    std::snprintf(name, sizeof name, "%06zu.png", i);
+    write_png8((dir / name).string(), colorize(e, 0.0, err_max, &mask));
+  };
+  auto print_std = [](const eval::MetricSummary& s) {
+    std::printf("%-40s %6s %10.3f %10.3f %10.3f %10.3f\n", "  (std over images)", "", s.std.mae, s.std.rmse, s.std.imae,
+                s.std.irmse);
+  };
   if (!ckpt.empty()) {
     if (image_list.empty() || sparse_list.empty() || K_list.empty())
       throw std::invalid_argument("--checkpoint needs --image_path, --sparse_depth_path and --intrinsics_path");
@@ -187,10 +203,12 @@ int run(const std::vector<std::string>& args) {
         out << ckpt << ',' << i << ",," << gt.paths[i] << ',' << m.n_pixels << ',' << csv_num(m.mae) << ','
             << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ',' << m.n_nonpositive << '\n';
       add_congruence(ckpt, i, me.predictions[i]);
+      write_error_map(ckpt, i, me.predictions[i]);
     }
     const auto& s = me.summary;
     std::printf("%-40s %6lld %10.3f %10.3f %10.3f %10.3f\n", fs::path(ckpt).filename().string().c_str(),
                 (long long)s.n_images, s.mean.mae, s.mean.rmse, s.mean.imae, s.mean.irmse);
+    print_std(s);
     print_congruence(ckpt);
     markdown(ckpt, s);
   }
@@ -218,21 +236,12 @@ int run(const std::vector<std::string>& args) {
         out << pl << ',' << i << ',' << pred.paths[i] << ',' << gt.paths[i] << ',' << m.n_pixels << ','
             << csv_num(m.mae) << ',' << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ','
             << m.n_nonpositive << '\n';
-      if (!err_dir.empty()) {
-        Tensor mask;
-        Tensor e = eval::abs_error_map(p, gt_maps[i], range, &mask);
-        fs::path dir = fs::path(err_dir) / fs::path(pl).stem();
-        fs::create_directories(dir);
-        char name[32];
-        std::snprintf(name, sizeof name, "%06zu.png", i);
-        write_png8((dir / name).string(), colorize(e, 0.0, err_max, &mask));
-      }
+      write_error_map(pl, i, p);
     }
     eval::MetricSummary s = eval::summarize(per);
     std::printf("%-40s %6lld %10.3f %10.3f %10.3f %10.3f\n", fs::path(pl).filename().string().c_str(),
                 (long long)s.n_images, s.mean.mae, s.mean.rmse, s.mean.imae, s.mean.irmse);
-    std::printf("%-40s %6s %10.3f %10.3f %10.3f %10.3f\n", "  (std over images)", "", s.std.mae, s.std.rmse, s.std.imae,
-                s.std.irmse);
+    print_std(s);
     print_congruence(pl);
     markdown(fs::path(pl).filename().string(), s);
     if (s.n_skipped)

@@ -1,0 +1,255 @@
+// The `mondi` command line end to end, as a user runs it: synth → teachers → train → eval → infer on a
+// tiny VOID-style set, stereo + monocular training on a tiny KITTI-style set, and bad input that must
+// end with a message naming the flag or file and a non-zero exit (never a crash or a hang).
+#include <doctest/doctest.h>
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/png.h"
+#include "model/checkpoint.h"
+#include "train/data/path_list.h"
+
+using namespace mondi;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out;  // stdout and stderr, interleaved
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string("'") + MONDI_BIN + "' " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+  return r;
+}
+
+// Runs a command that must succeed; on failure the test prints its output.
+std::string ok(const std::string& args) {
+  Result r = run(args);
+  INFO("mondi " << args << "\n" << r.out);
+  REQUIRE(r.code == 0);
+  return r.out;
+}
+
+int count_lines(const fs::path& f) {
+  std::ifstream in(f);
+  int n = 0;
+  for (std::string l; std::getline(in, l);) n += !l.empty();
+  return n;
+}
+
+const fs::path& work() {
+  static const fs::path w = [] {
+    fs::path d = fs::temp_directory_path() / "mondi_test_cli";
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+  }();
+  return w;
+}
+
+// VOID-style: 6 training triplets at 64x96 with 60 points; teachers from a nested 30-point subset.
+const fs::path& void_set() {
+  static const fs::path d = [] {
+    const fs::path d = work() / "void";
+    ok("synth --output_path " + d.string() +
+       " --seed 4 --n_train 6 --n_val 2 --n_test 2 --height 64 --width 96 --n_points 30 60 "
+       "--samples_per_sequence 3 --quiet");
+    for (const char* split : {"training/void/void_train", "testing/void/void_test"}) {
+      const std::string s = (d / split).string();
+      ok("teachers --method nearest geodesic --image_path " + s + "_image_30.txt --sparse_depth_path " + s +
+         "_sparse_depth_30.txt --intrinsics_path " + s + "_intrinsics_30.txt --output_path " + s + "_teachers" +
+         " --output_list_prefix " + s + "_teacher_output_60");
+    }
+    return d;
+  }();
+  return d;
+}
+
+std::string void_train_flags(const fs::path& out) {
+  const std::string tr = (void_set() / "training/void/void_train").string();
+  const std::string va = (void_set() / "validation/void/void_val").string();
+  return "--train_image0_path " + tr + "_image_60.txt --train_sparse_depth0_path " + tr +
+         "_sparse_depth_60.txt --train_intrinsics0_path " + tr + "_intrinsics_60.txt --train_pose0_path " + tr +
+         "_pose_60.txt --use_given_pose --train_teacher_output0_paths " + tr + "_teacher_output_60-nearest.txt " + tr +
+         "_teacher_output_60-geodesic.txt --val_image_path " + va + "_image_60.txt --val_sparse_depth_path " + va +
+         "_sparse_depth_60.txt --val_intrinsics_path " + va + "_intrinsics_60.txt --val_ground_truth_path " + va +
+         "_ground_truth_60.txt --n_height 64 --n_width 96 --n_batch 2 --min_pool_sizes_sparse_to_dense_pool 5 7 "
+         "--max_pool_sizes_sparse_to_dense_pool 9 --seed 2 --checkpoint_path " +
+         out.string();
+}
+
+}  // namespace
+
+TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with error maps, infer") {
+  const fs::path run_dir = work() / "run_void";
+  ok("train " + void_train_flags(run_dir) + " --max_steps 4 --n_checkpoint 2 --n_summary 4 --quiet");
+  CHECK(count_lines(run_dir / "train_log.csv") == 5);  // header + 4 steps
+  CHECK(fs::exists(run_dir / "last.mondi"));
+  CHECK(model::load_checkpoint((run_dir / "last.mondi").string()).meta.at("step") == "4");
+  CHECK(fs::exists(run_dir / "summaries"));
+
+  const std::string te = (void_set() / "testing/void/void_test").string();
+  const fs::path err = work() / "errors", csv = work() / "eval.csv";
+  const std::string out = ok("eval --checkpoint " + (run_dir / "last.mondi").string() + " --image_path " + te +
+                             "_image_60.txt --sparse_depth_path " + te + "_sparse_depth_60.txt --intrinsics_path " +
+                             te + "_intrinsics_60.txt --ground_truth_path " + te + "_ground_truth_60.txt" +
+                             " --teacher_paths " + te + "_teacher_output_60-nearest.txt --error_map_path " +
+                             err.string() + " --output_csv " + csv.string());
+  CHECK(out.find("MAE") != std::string::npos);
+  CHECK(out.find("congruence of") != std::string::npos);
+  CHECK(count_lines(csv) == 3);  // header + 2 test images
+  for (const char* f : {"000000.png", "000001.png"}) {
+    const fs::path png = err / "last" / f;
+    REQUIRE(fs::exists(png));
+    const Image8 im = read_png8(png.string());
+    CHECK(im.H == 64);
+    CHECK(im.W == 96);
+  }
+
+  const fs::path inf = work() / "infer";
+  ok("infer --checkpoint " + (run_dir / "last.mondi").string() + " --image_list " + te +
+     "_image_60.txt --sparse_depth_list " + te + "_sparse_depth_60.txt --intrinsics_list " + te +
+     "_intrinsics_60.txt --output_dir " + inf.string() + " --save_npy");
+  int n_png = 0;
+  for (auto& e : fs::directory_iterator(inf)) n_png += e.path().extension() == ".png";
+  CHECK(n_png >= 2);
+}
+
+TEST_CASE("KITTI-style stereo + monocular training with the left/right swap runs and checkpoints") {
+  const fs::path d = work() / "kitti";
+  ok("synth --mode kitti --output_path " + d.string() +
+     " --seed 6 --n_train 4 --n_val 2 --n_test 0 --height 64 --width 208 --samples_per_sequence 4 --quiet");
+  const std::string k = (d / "training/kitti/kitti_train_").string();
+  for (const char* side : {"left", "right"}) {
+    const std::string s = side;
+    ok("teachers --method nearest ip_basic --image_path " + k + "images_" + s + ".txt --sparse_depth_path " + k +
+       "sparse_depth_" + s + ".txt --output_path " + (d / ("teachers_" + s)).string() + " --output_list_prefix " +
+       k + "teacher_output_" + s);
+  }
+  auto cam = [&](int c) {
+    const std::string s = c == 0 ? "left" : "right", i = std::to_string(c);
+    return " --train_image" + i + "_path " + k + "images_" + s + ".txt --train_sparse_depth" + i + "_path " + k +
+           "sparse_depth_" + s + ".txt --train_intrinsics" + i + "_path " + k + "intrinsics_" + s +
+           ".txt --train_focal_length_baseline" + i + "_path " + k + "focal_length_baseline_" + s +
+           ".txt --train_teacher_output" + i + "_paths " + k + "teacher_output_" + s + "-nearest.txt " + k +
+           "teacher_output_" + s + "-ip_basic.txt";
+  };
+  const fs::path run_dir = work() / "run_kitti";
+  ok("train --dataset kitti --supervision_types monocular stereo --augmentation_random_swap" + cam(0) + cam(1) +
+     " --n_height 64 --n_width 208 --n_batch 2 --min_pool_sizes_sparse_to_dense_pool 5 7"
+     " --max_pool_sizes_sparse_to_dense_pool 9 --max_steps 3 --n_checkpoint 3 --n_summary 3 --quiet"
+     " --checkpoint_path " +
+     run_dir.string());
+  CHECK(count_lines(run_dir / "train_log.csv") == 4);
+  CHECK(model::load_checkpoint((run_dir / "last.mondi").string()).meta.at("step") == "3");
+  // The log's loss column must be finite.
+  std::ifstream log(run_dir / "train_log.csv");
+  std::string line;
+  std::getline(log, line);
+  while (std::getline(log, line)) {
+    std::stringstream ss(line);
+    std::string step, epoch, loss;
+    std::getline(ss, step, ',');
+    std::getline(ss, epoch, ',');
+    std::getline(ss, loss, ',');
+    CHECK(std::isfinite(std::stod(loss)));
+  }
+}
+
+TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, checkpoints stay intact") {
+  SUBCASE("unknown flag and missing value") {
+    Result r = run("train --no_such_flag 3");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("--no_such_flag") != std::string::npos);
+    r = run("eval --range");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("--range") != std::string::npos);
+  }
+  SUBCASE("unknown command, and --help everywhere") {
+    Result r = run("no-such-command");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("no-such-command") != std::string::npos);
+    for (const char* c : {"train", "eval", "infer", "teachers", "synth", "import-rgbd", "model-info",
+                          "simulate-sparse"}) {
+      r = run(std::string(c) + " --help");
+      INFO(c << ": " << r.out);
+      CHECK(r.code == 0);
+      CHECK(r.out.find("usage: mondi") != std::string::npos);
+    }
+  }
+  SUBCASE("missing list file") {
+    const fs::path out = work() / "run_missing";
+    std::string flags = void_train_flags(out);
+    const std::string tr = (void_set() / "training/void/void_train").string();
+    const std::string bad = (work() / "does_not_exist.txt").string();
+    flags.replace(flags.find(tr + "_pose_60.txt"), (tr + "_pose_60.txt").size(), bad);
+    Result r = run("train " + flags + " --max_steps 1 --quiet");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("does_not_exist.txt") != std::string::npos);
+  }
+  SUBCASE("a corrupt checkpoint is rejected by eval, infer and --resume, and is not overwritten") {
+    const fs::path good = work() / "run_void" / "last.mondi";
+    REQUIRE(fs::exists(good));  // written by the first test case
+    const fs::path bad = work() / "corrupt.mondi";
+    fs::copy_file(good, bad, fs::copy_options::overwrite_existing);
+    {
+      std::fstream f(bad, std::ios::in | std::ios::out | std::ios::binary);
+      f.seekp(std::streamoff(fs::file_size(bad) / 2));
+      f.put('\x5a');
+      f.put('\xa5');
+    }
+    const auto bytes_before = fs::file_size(bad);
+    const std::string te = (void_set() / "testing/void/void_test").string();
+    Result r = run("eval --checkpoint " + bad.string() + " --image_path " + te + "_image_60.txt --sparse_depth_path " +
+                   te + "_sparse_depth_60.txt --intrinsics_path " + te + "_intrinsics_60.txt --ground_truth_path " +
+                   te + "_ground_truth_60.txt");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("corrupt.mondi") != std::string::npos);
+    r = run("infer --checkpoint " + bad.string() + " --image_list " + te + "_image_60.txt --sparse_depth_list " + te +
+            "_sparse_depth_60.txt --intrinsics_list " + te + "_intrinsics_60.txt --output_dir " +
+            (work() / "infer_bad").string());
+    CHECK(r.code != 0);
+    CHECK(r.out.find("corrupt.mondi") != std::string::npos);
+    const fs::path resumed = work() / "run_resume_bad";
+    r = run("train " + void_train_flags(resumed) + " --max_steps 6 --quiet --resume " + bad.string());
+    CHECK(r.code != 0);
+    CHECK(r.out.find("corrupt.mondi") != std::string::npos);
+    CHECK(fs::file_size(bad) == bytes_before);
+    CHECK(!fs::exists(resumed / "last.mondi"));
+  }
+  SUBCASE("an all-zero sparse map is reported with its file") {
+    const fs::path d = work() / "empty_sparse";
+    fs::create_directories(d);
+    const std::string te = (void_set() / "testing/void/void_test").string();
+    Tensor zero = read_depth_png(data::read_path_list(te + "_sparse_depth_60.txt").paths[0]);
+    std::fill(zero.data<float>(), zero.data<float>() + zero.numel(), 0.0f);
+    write_depth_png((d / "zero.png").string(), zero);
+    data::write_path_list((d / "image.txt").string(), {data::read_path_list(te + "_image_60.txt").paths[0]});
+    data::write_path_list((d / "sparse.txt").string(), {(d / "zero.png").string()});
+    Result r = run("teachers --method nearest --image_path " + (d / "image.txt").string() + " --sparse_depth_path " +
+                   (d / "sparse.txt").string() + " --output_path " + (d / "out").string());
+    INFO(r.out);
+    CHECK(r.code != 0);
+    CHECK(r.out.find("zero.png") != std::string::npos);
+  }
+}
