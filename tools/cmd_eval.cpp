@@ -83,7 +83,9 @@ int run(const std::vector<std::string>& args) {
                256);
   f.add_double("--prediction_scale", "PNG value per metre of the predictions", &pred_scale, 256);
   f.add_string("--output_csv", "per-image metrics CSV (one row per prediction list and image)", &csv, "");
-  f.add_string("--error_map_path", "folder for colour-mapped |pred - gt| PNGs, one subfolder per list or checkpoint (black = not evaluated)", &err_dir, "");
+  f.add_string("--error_map_path",
+               "folder for colour-mapped |pred - gt| PNGs, one subfolder per list or checkpoint (black = not evaluated)",
+               &err_dir, "");
   f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &err_max, 0.5);
   f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
   if (!f.parse(args)) return f.exit_code();
