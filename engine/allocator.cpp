@@ -1,5 +1,7 @@
 #include "engine/allocator.h"
 
+#include <sys/mman.h>
+
 #include <cstdlib>
 #include <map>
 #include <mutex>
@@ -17,6 +19,21 @@ std::size_t size_class(std::size_t bytes) {
   std::size_t p = std::size_t(1) << (63 - __builtin_clzll(b));
   std::size_t step = p / 8;
   return (b + step - 1) / step * step;
+}
+
+// Blocks of 8 MiB and more are 2 MiB-aligned whole huge pages and advised MADV_HUGEPAGE: the first
+// touch then faults one 2 MiB page instead of 512 small ones, which is most of a first training step's
+// time at batch 8 (13 GB of tensors), and the TLB covers the large gathers of the warps. Rounding the
+// size up to 2 MiB wastes at most 1 MiB per block (size classes ≥ 8 MiB are multiples of 1 MiB).
+constexpr std::size_t kHugePage = std::size_t(2) << 20;
+constexpr std::size_t kHugeFrom = std::size_t(8) << 20;
+
+void* fresh_block(std::size_t c) {
+  if (c < kHugeFrom) return std::aligned_alloc(kAlign, c);
+  const std::size_t n = (c + kHugePage - 1) / kHugePage * kHugePage;
+  void* p = std::aligned_alloc(kHugePage, n);
+  if (p) madvise(p, n, MADV_HUGEPAGE);  // advisory: without THP support it changes nothing
+  return p;
 }
 
 struct Pool {
@@ -48,7 +65,7 @@ void* pool_alloc(std::size_t bytes) {
     P.stats.bytes_live += c;
     ++P.stats.fresh_allocs;
   }
-  void* p = std::aligned_alloc(kAlign, c);
+  void* p = fresh_block(c);
   if (!p) throw std::bad_alloc();
   return p;
 }

@@ -1,7 +1,8 @@
 #pragma once
 // A caching allocator for tensor storage: 64-byte aligned blocks, kept on per-size free lists and
 // reused, never returned to the OS while the process runs. A training step therefore touches fresh
-// pages only during its first iteration (a first touch of a 4 KiB page costs ~9 us on these machines).
+// pages only during its first iteration (a first touch of a 4 KiB page costs ~9 us on these machines;
+// large blocks use transparent huge pages, see allocator.cpp).
 #include <cstddef>
 #include <cstdint>
 
