@@ -5,16 +5,18 @@
 # beta, ours. Every run uses the same seed; the table is in the paper's units (MAE, RMSE in mm; iMAE,
 # iRMSE in 1/km) on the held-out synthetic test set, VOID protocol.
 #
-# Usage: tools/table1.sh [--out DIR] [--steps N] [--teacher_steps N]
+# Usage: tools/table1.sh [--out DIR] [--steps N] [--teacher_steps N] [--seed N]
+#   --seed: training seed of the KBNet teacher and of every student (default 1); the data is fixed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT=runs/table1; STEPS=600; TSTEPS=600
+OUT=runs/table1; STEPS=600; TSTEPS=600; SEED=1
 while (($#)); do
   case "$1" in
     --out) OUT="$2"; shift ;;
     --steps) STEPS="$2"; shift ;;
     --teacher_steps) TSTEPS="$2"; shift ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    --seed) SEED="$2"; shift ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) echo "table1.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -32,7 +34,7 @@ lists() {  # student inputs of split $1 ($TR, $VA or $TE)
     --intrinsics_path "$1_intrinsics_$POINTS.txt"
 }
 MODEL=(--min_pool_sizes_sparse_to_dense_pool 5 7 9 11 13 --max_pool_sizes_sparse_to_dense_pool 15 17
-  --n_height $H --n_width $W --n_batch $BATCH --learning_rates_depth 2e-4 --learning_schedule_depth 1000 --seed 1)
+  --n_height $H --n_width $W --n_batch $BATCH --learning_rates_depth 2e-4 --learning_schedule_depth 1000 --seed $SEED)
 TRAIN=(--train_image0_path ${TR}_image_$POINTS.txt --train_sparse_depth0_path ${TR}_sparse_depth_$POINTS.txt
   --train_intrinsics0_path ${TR}_intrinsics_$POINTS.txt --train_ground_truth0_path ${TR}_ground_truth_$POINTS.txt
   --train_pose0_path ${TR}_pose_$POINTS.txt --use_given_pose
