@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "engine/dispatch.h"
 #include "kernels/conv2d.h"
 
 namespace mondi {
@@ -31,15 +32,41 @@ kernels::ConvGeom geometry(const Var& x, const Var& w, const Conv2dArgs& a) {
 }
 }  // namespace
 
-// y = x ⋆ w;  dx += dy ⋆ᵀ w;  dw += xᵀ ⋆ dy  (kernels/conv2d.h). float64 runs the reference kernels.
+// y = φ(x ⋆ w);  g = dy ⊙ φ'(y);  dx += g ⋆ᵀ w;  dw += xᵀ ⋆ g  (kernels/conv2d.h). float64 runs the
+// reference kernels.
 Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   const kernels::ConvGeom g = geometry(x, w, args);
+  const ConvActivation act = args.act;
+  if (act.kind == ConvActivation::Kind::Leaky && !(act.slope >= 0))
+    throw std::invalid_argument("conv2d: fused leaky ReLU needs a slope >= 0");
   Tensor y = Tensor::empty({g.N, g.Ho(), g.Wo(), g.Cout}, x.dtype());
-  if (x.dtype() == DType::F32)
-    kernels::conv2d_forward(g, x.value().data<float>(), w.value().data<float>(), y.data<float>());
-  else
+  if (x.dtype() == DType::F32) {
+    kernels::conv2d_forward(g, x.value().data<float>(), w.value().data<float>(), y.data<float>(), act);
+  } else {
     kernels::conv2d_forward_ref(g, x.value().data<double>(), w.value().data<double>(), y.data<double>());
-  return record_op("conv2d", y, {x, w}, [x, w, g](const Tensor& gy) {
+    kernels::apply_epilogue_ref(act, y.data<double>(), y.numel());
+  }
+  const char* name = act.kind == ConvActivation::Kind::None   ? "conv2d"
+                     : act.kind == ConvActivation::Kind::ReLU ? "conv2d_relu"
+                                                              : "conv2d_leaky_relu";
+  return record_op(name, y, {x, w}, [x, w, g, y, act](const Tensor& gy_out) {
+    Tensor masked;
+    if (act.active()) {
+      const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
+      masked = dispatch(gy_out.dtype(), [&](auto t) {
+        using T = decltype(t);
+        Tensor m = Tensor::empty(gy_out.shape(), gy_out.dtype());
+        const T* py = y.data<T>();
+        const T* pg = gy_out.data<T>();
+        T* pm = m.data<T>();
+        const int64_t n = m.numel();
+        const T d_neg = T(neg);
+#pragma omp parallel for schedule(static)
+        for (int64_t i = 0; i < n; ++i) pm[i] = py[i] > T(0) ? pg[i] : pg[i] * d_neg;
+        return m;
+      });
+    }
+    const Tensor& gy = act.active() ? masked : gy_out;
     if (gy.dtype() == DType::F32) {
       if (x.requires_grad()) kernels::conv2d_backward_data(g, gy.data<float>(), w.value().data<float>(), x.grad().data<float>());
       if (w.requires_grad())
@@ -53,12 +80,12 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   });
 }
 
-Var depthwise_separable_conv2d(const Var& x, const Var& w_dw, const Var& w_pw, int stride) {
+Var depthwise_separable_conv2d(const Var& x, const Var& w_dw, const Var& w_pw, int stride, ConvActivation act) {
   if (w_dw.dim(2) != 1 || w_dw.dim(3) != x.dim(3))
     throw std::invalid_argument("depthwise_separable_conv2d: depthwise weight " + shape_str(w_dw.shape()) +
                                 " must be [KH][KW][1][C] with C = " + std::to_string(x.dim(3)));
   Var d = conv2d(x, w_dw, {stride, -1, int(x.dim(3))});
-  return conv2d(d, w_pw, {1, 0, 1});
+  return conv2d(d, w_pw, {1, 0, 1, act});
 }
 
 }  // namespace mondi

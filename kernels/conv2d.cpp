@@ -57,12 +57,15 @@ V& tl_vec(int slot) {
 
 }  // namespace
 
-void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y) {
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep) {
   g.validate();
-  if (g.depthwise()) return depthwise_forward(g, x, w, y);
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
   const int P = g.N * Ho * Wo;
-  if (is_pointwise(g)) return sgemm(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, y, g.Cout, false);
+  if (g.depthwise()) {
+    depthwise_forward(g, x, w, y);
+    return apply_epilogue(ep, y, long(P) * g.Cout);
+  }
+  if (is_pointwise(g)) return sgemm(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, y, g.Cout, false, ep);
   const int K = g.KH * g.KW * cig, s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const float* z = zeros(size_t(g.KW) * cig);
@@ -122,7 +125,7 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y)
             }
           }
         }
-        run_rows(pn, nseg, len.data(), a.data(), B.data + B.off[it % np], c, mrows, false);
+        run_rows(pn, nseg, len.data(), a.data(), B.data + B.off[it % np], c, mrows, false, ep);
       }
     }
   }

@@ -11,10 +11,13 @@
 // bitwise independent of the OpenMP thread count. The *_ref templates (float and double) are the plain
 // loops the fast kernels are tested against, and what float64 tensors run on for gradient checks.
 #include "kernels/conv_geom.h"
+#include "kernels/epilogue.h"
 
 namespace mondi::kernels {
 
-void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y);
+// y = φ(x ⋆ w), φ applied as each output tile is stored (epilogue.h); the reference of the fused
+// form is conv2d_forward_ref followed by apply_epilogue_ref.
+void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep = {});
 void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx);
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw);
 

@@ -32,7 +32,7 @@ void check(int M, int N, int K, const void* A, int lda, int amin, const void* B,
 
 // C (+)= A·B with A(m,k) = A[m·ars + k·acs] and B(k,n) = B[k·brs + n·bcs].
 void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const float* B, long brs, long bcs,
-                 float* C, int ldc, bool accumulate) {
+                 float* C, int ldc, bool accumulate, const Epilogue& ep = {}) {
   if (M == 0 || N == 0) return;
   const std::vector<Panel> panels = make_panels(N);
   const int np = int(panels.size());
@@ -62,7 +62,7 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
         c[m] = C + long(mm) * ldc + pn.n0;
       }
       if (rows) {
-        run_rows(pn, 1, &K, a, bpack + off[it % np], c, mrows, accumulate);
+        run_rows(pn, 1, &K, a, bpack + off[it % np], c, mrows, accumulate, ep);
       } else {
         for (int k = 0; k < K; ++k) {
           float* d = apack + long(k) * mr;
@@ -75,7 +75,7 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
             for (int m = 0; m < mr; ++m) d[m] = m < mrows ? a[m][k * acs] : 0.f;
           }
         }
-        run_packed(pn, K, apack, mr, bpack + off[it % np], c, mrows, accumulate);
+        run_packed(pn, K, apack, mr, bpack + off[it % np], c, mrows, accumulate, ep);
       }
     }
   }
@@ -84,9 +84,9 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
 }  // namespace
 
 void sgemm(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc,
-           bool accumulate) {
+           bool accumulate, const Epilogue& ep) {
   check(M, N, K, A, lda, K, B, ldb, N, C, ldc, "sgemm");
-  gemm_driver(M, N, K, A, lda, 1, B, ldb, 1, C, ldc, accumulate);
+  gemm_driver(M, N, K, A, lda, 1, B, ldb, 1, C, ldc, accumulate, ep);
 }
 
 void sgemm_tn(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc,

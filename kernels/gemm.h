@@ -6,10 +6,13 @@
 // of threads. sgemm_ref is the plain triple loop it is tested against.
 #include <cstdint>
 
+#include "kernels/epilogue.h"
+
 namespace mondi::kernels {
 
+// `ep` is applied to every element of C as its tile is stored: C = φ((accumulate ? C : 0) + A·B).
 void sgemm(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc,
-           bool accumulate);
+           bool accumulate, const Epilogue& ep = {});
 
 // C (+)= Aᵀ·B with A stored [K][M] (lda ≥ M): the weight-gradient shape.
 void sgemm_tn(int M, int N, int K, const float* A, int lda, const float* B, int ldb, float* C, int ldc,

@@ -10,6 +10,7 @@
 // The same source compiles to AVX-512 (32 registers, L = 16), AVX2 (16 registers, L = 8) or SSE.
 #include <xsimd/xsimd.hpp>
 
+#include "kernels/epilogue.h"
 #include "kernels/simd_fma.h"
 
 #include <algorithm>
@@ -52,8 +53,17 @@ inline std::vector<Panel> make_panels(int N) {
   return out;
 }
 
+// φ(r) lane by lane, the same operations as Epilogue::apply.
+inline vfloat activate(const Epilogue& e, vfloat r) {
+  if (e.kind == Epilogue::Kind::None) return r;
+  const vfloat neg = e.kind == Epilogue::Kind::Leaky ? vfloat(float(e.slope)) * r : vfloat(0.f);
+  return xsimd::select(r > vfloat(0.f), r, neg);
+}
+
+// c[m][n] = φ((accumulate ? c[m][n] : 0) + acc[m][n]).
 template <int MR, int NV>
-inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int ncols, bool accumulate) {
+inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int ncols, bool accumulate,
+                       const Epilogue& ep) {
   constexpr int NR = NV * L;
   if (ncols == NR) {
     for (int m = 0; m < mrows; ++m)
@@ -61,7 +71,7 @@ inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int nc
         float* p = c[m] + v * L;
         vfloat r = acc[m][v];
         if (accumulate) r = vfloat::load_unaligned(p) + r;
-        r.store_unaligned(p);
+        activate(ep, r).store_unaligned(p);
       }
     return;
   }
@@ -70,16 +80,16 @@ inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int nc
     for (int v = 0; v < NV; ++v) acc[m][v].store_aligned(t + v * L);
     float* p = c[m];
     if (accumulate)
-      for (int n = 0; n < ncols; ++n) p[n] = p[n] + t[n];
+      for (int n = 0; n < ncols; ++n) p[n] = ep.apply(p[n] + t[n]);
     else
-      for (int n = 0; n < ncols; ++n) p[n] = t[n];
+      for (int n = 0; n < ncols; ++n) p[n] = ep.apply(t[n]);
   }
 }
 
 // A through row pointers: a[s·MR + m] points at len[s] floats of row m in segment s.
 template <int MR, int NV>
 void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, float* const* c, int mrows,
-              int ncols, bool accumulate) {
+              int ncols, bool accumulate, const Epilogue& ep) {
   constexpr int NR = NV * L;
   vfloat acc[MR][NV];
 #pragma GCC unroll 16
@@ -104,13 +114,13 @@ void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, f
       b += NR;
     }
   }
-  store_tile<MR, NV>(acc, c, mrows, ncols, accumulate);
+  store_tile<MR, NV>(acc, c, mrows, ncols, accumulate, ep);
 }
 
 // A from a packed panel: row m of step k at a[k·astride + m] (astride ≥ MR).
 template <int MR, int NV>
 void ukr_packed(int K, const float* a, int astride, const float* b, float* const* c, int mrows, int ncols,
-                bool accumulate) {
+                bool accumulate, const Epilogue& ep) {
   constexpr int NR = NV * L;
   vfloat acc[MR][NV];
 #pragma GCC unroll 16
@@ -130,24 +140,24 @@ void ukr_packed(int K, const float* a, int astride, const float* b, float* const
     a += astride;
     b += NR;
   }
-  store_tile<MR, NV>(acc, c, mrows, ncols, accumulate);
+  store_tile<MR, NV>(acc, c, mrows, ncols, accumulate, ep);
 }
 
 inline void run_rows(const Panel& p, int nseg, const int* len, const float* const* a, const float* b,
-                     float* const* c, int mrows, bool accumulate) {
+                     float* const* c, int mrows, bool accumulate, const Epilogue& ep = {}) {
   switch (p.nv) {
-    case 1: ukr_rows<mr_for(1), 1>(nseg, len, a, b, c, mrows, p.ncols, accumulate); break;
-    case 2: ukr_rows<mr_for(2), 2>(nseg, len, a, b, c, mrows, p.ncols, accumulate); break;
-    default: ukr_rows<mr_for(3), 3>(nseg, len, a, b, c, mrows, p.ncols, accumulate); break;
+    case 1: ukr_rows<mr_for(1), 1>(nseg, len, a, b, c, mrows, p.ncols, accumulate, ep); break;
+    case 2: ukr_rows<mr_for(2), 2>(nseg, len, a, b, c, mrows, p.ncols, accumulate, ep); break;
+    default: ukr_rows<mr_for(3), 3>(nseg, len, a, b, c, mrows, p.ncols, accumulate, ep); break;
   }
 }
 
 inline void run_packed(const Panel& p, int K, const float* a, int astride, const float* b, float* const* c,
-                       int mrows, bool accumulate) {
+                       int mrows, bool accumulate, const Epilogue& ep = {}) {
   switch (p.nv) {
-    case 1: ukr_packed<mr_for(1), 1>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
-    case 2: ukr_packed<mr_for(2), 2>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
-    default: ukr_packed<mr_for(3), 3>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    case 1: ukr_packed<mr_for(1), 1>(K, a, astride, b, c, mrows, p.ncols, accumulate, ep); break;
+    case 2: ukr_packed<mr_for(2), 2>(K, a, astride, b, c, mrows, p.ncols, accumulate, ep); break;
+    default: ukr_packed<mr_for(3), 3>(K, a, astride, b, c, mrows, p.ncols, accumulate, ep); break;
   }
 }
 

@@ -68,8 +68,8 @@ EncoderOutput KBEncoder::forward(const Var& image, const Var& depth, const Tenso
   const DType dt = image.dtype();
   Var I = image, D = depth, F;
   if (has_conv0_) {
-    I = activate(conv0_image_(image), act_, slope_);
-    D = activate(conv0_depth_(depth), act_, slope_);
+    I = conv0_image_(image, act_, slope_);
+    D = conv0_depth_(depth, act_, slope_);
   }
   EncoderOutput out;
   for (std::size_t i = 0; i < levels_.size(); ++i) {
@@ -81,9 +81,9 @@ EncoderOutput KBEncoder::forward(const Var& image, const Var& depth, const Tenso
       if (intrinsics_bug_ && i >= 2) sx = double(W1) / double(W), sy = double(H1) / double(H);
       Var X = constant(camera_coordinates(K, h, w, i == 0 ? 1.0 : sx, i == 0 ? 1.0 : sy, dt));
       Var Dn = L.depth(concat({D, X}, -1), act_, slope_);
-      Var z = activate(L.z(D), act_, slope_);
+      Var z = L.z(D, act_, slope_);
       Var xyz = mul(X, z);
-      Var Fn = activate(L.fused(F.defined() ? concat({I, xyz, F}, -1) : concat({I, xyz}, -1)), act_, slope_);
+      Var Fn = L.fused(F.defined() ? concat({I, xyz, F}, -1) : concat({I, xyz}, -1), act_, slope_);
       Var In = L.image_used ? L.image(I, act_, slope_) : Var();
       skip = concat({Fn, Dn}, -1);
       I = In;

@@ -28,18 +28,21 @@ Var ParamBuilder::buffer(const std::string& name, const Shape& shape, Init init)
   return ps_.create_buffer(name, shape, init);
 }
 
-Var activate(const Var& x, Activation a, double leaky_slope) {
+ConvActivation conv_activation(Activation a, double leaky_slope) {
   switch (a) {
-    case Activation::LeakyReLU: return leaky_relu(x, leaky_slope);
-    case Activation::ReLU: return relu(x);
-    case Activation::Linear: return x;
+    case Activation::LeakyReLU: return ConvActivation::leaky(leaky_slope);
+    case Activation::ReLU: return ConvActivation::relu();
+    case Activation::Linear: return {};
   }
-  return x;
+  return {};
 }
 
-Var Conv::operator()(const Var& x) const {
-  if (separable()) return depthwise_separable_conv2d(x, w, w_pw, stride);
-  return conv2d(x, w, Conv2dArgs{stride, k / 2, 1});
+Var Conv::operator()(const Var& x) const { return (*this)(x, Activation::Linear, 0.0); }
+
+Var Conv::operator()(const Var& x, Activation a, double slope) const {
+  const ConvActivation act = conv_activation(a, slope);
+  if (separable()) return depthwise_separable_conv2d(x, w, w_pw, stride, act);
+  return conv2d(x, w, Conv2dArgs{stride, k / 2, 1, act});
 }
 
 Conv make_conv(ParamBuilder& b, const std::string& prefix, int k, int cin, int cout, int stride) {
@@ -61,7 +64,7 @@ Conv make_ds_conv(ParamBuilder& b, const std::string& prefix, int k, int cin, in
 
 Var VggBlock::operator()(const Var& x, Activation a, double slope) const {
   Var y = x;
-  for (const Conv& c : convs) y = activate(c(y), a, slope);
+  for (const Conv& c : convs) y = c(y, a, slope);
   return y;
 }
 

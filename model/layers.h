@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/autograd.h"
+#include "engine/ops_conv.h"
 #include "engine/parameters.h"
 #include "model/depth_net_config.h"
 
@@ -39,8 +40,8 @@ class ParamBuilder {
   std::vector<BlockCount> blocks_;
 };
 
-// y = act(x)
-Var activate(const Var& x, Activation a, double leaky_slope);
+// act as the fused epilogue of a conv (engine/ops_conv.h): act(conv(x)) in one pass.
+ConvActivation conv_activation(Activation a, double leaky_slope);
 
 // A bias-free conv, dense (w = [k][k][cin][cout]) or depthwise-separable (w = depthwise [k][k][1][cin],
 // w_pw = pointwise [1][1][cin][cout]); padding ⌊k/2⌋.
@@ -48,7 +49,8 @@ struct Conv {
   Var w, w_pw;
   int k = 3, stride = 1;
   bool separable() const { return w_pw.defined(); }
-  Var operator()(const Var& x) const;
+  Var operator()(const Var& x) const;                                 // conv(x)
+  Var operator()(const Var& x, Activation a, double slope) const;    // act(conv(x)), fused
 };
 
 // Dense conv "<prefix>.conv.weight" (reference Conv2d wrapper).

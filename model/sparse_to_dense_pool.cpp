@@ -64,9 +64,9 @@ SparseToDensePool::SparseToDensePool(ParamBuilder& b, const DepthNetConfig& cfg,
 Var SparseToDensePool::forward(const Var& sparse_depth, const Var& validity) const {
   check_same_shape(sparse_depth.value(), validity.value(), "SparseToDensePool: validity vs sparse depth");
   Var y = constant(s2d_pool_pyramid(sparse_depth.value(), min_sizes_, max_sizes_));
-  for (const Conv& c : pool_convs_) y = activate(c(y), act_, slope_);
+  for (const Conv& c : pool_convs_) y = c(y, act_, slope_);
   y = concat({y, sparse_depth, validity}, -1);
-  return activate(conv_(y), act_, slope_);
+  return conv_(y, act_, slope_);
 }
 
 }  // namespace mondi::model

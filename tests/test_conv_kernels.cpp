@@ -104,6 +104,31 @@ TEST_CASE("conv2d fast kernels are exact on small integers") {
   for (int i = 0; i < 9; ++i) CHECK(y[i] == expect[i]);
 }
 
+TEST_CASE("fused activation: conv2d_forward with an epilogue equals the conv followed by the activation, bit for bit") {
+  const Epilogue eps[] = {Epilogue::leaky(0.2), Epilogue::relu(), Epilogue::leaky(0.0)};
+  uint64_t seed = 5000;
+  for (const ConvGeom& g : shapes()) {
+    INFO(g.str());
+    auto x = random_vec<float>(g.x_size(), seed += 10, false), w = random_vec<float>(g.w_size(), seed + 1, false);
+    std::vector<float> plain(g.y_size());
+    conv2d_forward(g, x.data(), w.data(), plain.data());
+    for (const Epilogue& e : eps) {
+      std::vector<float> fused(g.y_size(), 1e30f), expect = plain;
+      conv2d_forward(g, x.data(), w.data(), fused.data(), e);
+      apply_epilogue_ref(e, expect.data(), long(expect.size()));
+      CHECK(std::memcmp(fused.data(), expect.data(), fused.size() * sizeof(float)) == 0);
+    }
+  }
+  // Long vectors through the parallel SIMD pass used after depthwise convs.
+  auto v = random_vec<float>(100003, 7, false), r = v;
+  apply_epilogue(Epilogue::leaky(0.1), v.data(), long(v.size()));
+  apply_epilogue_ref(Epilogue::leaky(0.1), r.data(), long(r.size()));
+  CHECK(std::memcmp(v.data(), r.data(), v.size() * sizeof(float)) == 0);
+  CHECK(Epilogue::leaky(0.2).apply(-1.0f) == 0.2f * -1.0f);
+  CHECK(Epilogue::relu().apply(-3.0) == 0.0);
+  CHECK(Epilogue{}.apply(-3.0f) == -3.0f);
+}
+
 TEST_CASE("conv2d and depthwise kernels are bitwise independent of the thread count") {
   const std::vector<ConvGeom> gs = {geom(2, 23, 31, 16, 24, 3, 1, 1, 1), geom(2, 24, 30, 24, 40, 3, 2, 1, 1),
                                     geom(2, 23, 31, 20, 36, 1, 1, 0, 1), geom(2, 23, 31, 32, 32, 3, 2, 1, 32),

@@ -101,6 +101,49 @@ TEST_CASE("gradcheck: convolutions (strided, padded, grouped, depthwise, odd siz
   Tensor x = random_tensor({2, 7, 9, 4}, 40), wd = random_tensor({3, 3, 1, 4}, 41), wp = random_tensor({1, 1, 4, 6}, 42);
   expect_ok(gradcheck([](auto& v) { return depthwise_separable_conv2d(v[0], v[1], v[2], 2); }, {x, wd, wp}),
             "depthwise separable");
+  // Fused activations: y = φ(x ⋆ w) (outputs land on the kink with probability ~0 for random inputs).
+  for (const ConvActivation act : {ConvActivation::leaky(0.2), ConvActivation::relu()}) {
+    INFO("fused activation kind " << int(act.kind));
+    Tensor xa = random_tensor({2, 7, 9, 3}, 43), wa = random_tensor({3, 3, 3, 5}, 44);
+    expect_ok(gradcheck([act](auto& v) { return conv2d(v[0], v[1], {2, 1, 1, act}); }, {xa, wa}), "conv2d + act");
+    expect_ok(gradcheck([act](auto& v) { return depthwise_separable_conv2d(v[0], v[1], v[2], 1, act); }, {x, wd, wp}),
+              "depthwise separable + act");
+  }
+}
+
+TEST_CASE("fused conv activation equals conv followed by the activation op, values and gradients, bit for bit") {
+  struct Case {
+    int Cin, Cout, k, stride, groups;
+  };
+  for (const Case c : {Case{5, 24, 3, 1, 1}, Case{16, 40, 1, 1, 1}, Case{12, 12, 3, 2, 12}, Case{6, 9, 3, 1, 3}}) {
+    for (const bool leaky : {true, false}) {
+      INFO("conv " << c.Cin << "->" << c.Cout << " k" << c.k << " s" << c.stride << " g" << c.groups
+                   << (leaky ? " leaky" : " relu"));
+      Tensor xv = random_tensor({2, 9, 13, c.Cin}, 50 + c.Cout).to(DType::F32);
+      Tensor wv = random_tensor({c.k, c.k, c.Cin / c.groups, c.Cout}, 60 + c.Cout).to(DType::F32);
+      Tensor gv = random_tensor({2, (9 - 1) / c.stride + 1, (13 - 1) / c.stride + 1, c.Cout}, 70).to(DType::F32);
+      Var outs[2], xs[2], ws[2];
+      for (int f = 0; f < 2; ++f) {
+        xs[f] = Var(xv.clone(), true);
+        ws[f] = Var(wv.clone(), true);
+        const Conv2dArgs plain{c.stride, c.k / 2, c.groups};
+        Conv2dArgs fused = plain;
+        fused.act = leaky ? ConvActivation::leaky(0.2) : ConvActivation::relu();
+        outs[f] = f ? conv2d(xs[f], ws[f], fused)
+                    : (leaky ? leaky_relu(conv2d(xs[f], ws[f], plain), 0.2) : relu(conv2d(xs[f], ws[f], plain)));
+        backward(outs[f], gv);
+      }
+      auto same = [](const Tensor& a, const Tensor& b) {
+        const float *p = a.data<float>(), *q = b.data<float>();
+        for (int64_t i = 0; i < a.numel(); ++i)
+          if (!(p[i] == q[i])) return false;
+        return true;
+      };
+      CHECK(same(outs[0].value(), outs[1].value()));
+      CHECK(same(xs[0].grad(), xs[1].grad()));
+      CHECK(same(ws[0].grad(), ws[1].grad()));
+    }
+  }
 }
 
 TEST_CASE("conv2d rejects mismatched shapes with a clear message") {
