@@ -98,11 +98,20 @@ std::string void_train_flags(const fs::path& out) {
          out.string();
 }
 
+// A 4-step monitored-distillation run on the VOID-style set (trained once, shared by the test cases).
+const fs::path& void_run() {
+  static const fs::path run_dir = [] {
+    const fs::path r = work() / "run_void";
+    ok("train " + void_train_flags(r) + " --max_steps 4 --n_checkpoint 2 --n_summary 4 --quiet");
+    return r;
+  }();
+  return run_dir;
+}
+
 }  // namespace
 
 TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with error maps, infer") {
-  const fs::path run_dir = work() / "run_void";
-  ok("train " + void_train_flags(run_dir) + " --max_steps 4 --n_checkpoint 2 --n_summary 4 --quiet");
+  const fs::path& run_dir = void_run();
   CHECK(count_lines(run_dir / "train_log.csv") == 5);  // header + 4 steps
   CHECK(fs::exists(run_dir / "last.mondi"));
   CHECK(model::load_checkpoint((run_dir / "last.mondi").string()).meta.at("step") == "4");
@@ -208,8 +217,7 @@ TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, c
     CHECK(r.out.find("does_not_exist.txt") != std::string::npos);
   }
   SUBCASE("a corrupt checkpoint is rejected by eval, infer and --resume, and is not overwritten") {
-    const fs::path good = work() / "run_void" / "last.mondi";
-    REQUIRE(fs::exists(good));  // written by the first test case
+    const fs::path good = void_run() / "last.mondi";
     const fs::path bad = work() / "corrupt.mondi";
     fs::copy_file(good, bad, fs::copy_options::overwrite_existing);
     {

@@ -1,8 +1,5 @@
 // `mondi teachers`: runs the classical teachers on every frame of a set of path lists and writes their
 // outputs in the reference layout (reference-spec §6.1, §6.3–§6.4), or checks existing teacher lists.
-#include <unistd.h>
-
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -18,19 +15,12 @@
 #include "tools/flags.h"
 #include "train/data/formats.h"
 #include "train/data/path_list.h"
+#include "train/progress.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using namespace mondi;
-
-std::string format_duration(double s) {
-  char b[32];
-  if (s < 60) std::snprintf(b, sizeof b, "%.0fs", s);
-  else if (s < 3600) std::snprintf(b, sizeof b, "%dm%02ds", int(s) / 60, int(s) % 60);
-  else std::snprintf(b, sizeof b, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
-  return b;
-}
 
 // The centre frame of a [t-δ | t | t+δ] triplet, or the image itself when it has the depth's width.
 Tensor centre_frame(const std::string& path, int64_t H, int64_t W) {
@@ -49,30 +39,6 @@ Tensor centre_frame(const std::string& path, int64_t H, int64_t W) {
     for (int64_t x = 0; x < W * 3; ++x) d[(y * W) * 3 + x] = s[(y * 3 * W + W) * 3 + x];
   return c;
 }
-
-class Progress {
- public:
-  Progress(const char* what, std::size_t total) : what_(what), total_(total), tty_(isatty(2)) {}
-  void update(std::size_t done) {
-    double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
-    bool last = done == total_;
-    if (!tty_ && !last && el - last_print_ < 10.0) return;
-    if (tty_ && !last && el - last_print_ < 0.2) return;
-    last_print_ = el;
-    double rate = el > 0 ? double(done) / el : 0.0;
-    double eta = rate > 0 ? double(total_ - done) / rate : 0.0;
-    std::fprintf(stderr, "%s[%s] %zu/%zu frames, %.2f frames/s, elapsed %s, ETA %s%s", tty_ ? "\r" : "", what_, done,
-                 total_, rate, format_duration(el).c_str(), format_duration(eta).c_str(), tty_ && !last ? "" : "\n");
-    std::fflush(stderr);
-  }
-
- private:
-  const char* what_;
-  std::size_t total_;
-  bool tty_;
-  std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
-  double last_print_ = -1e9;
-};
 
 int run_check(const std::vector<std::string>& lists, const std::string& sparse_list, const std::string& root, bool mask) {
   if (sparse_list.empty()) throw std::invalid_argument("--check needs --sparse_depth_path (the sizes to match)");
@@ -189,7 +155,7 @@ int run(const std::vector<std::string>& args) {
   }
   const std::vector<std::string> rel = teachers::teacher_output_names(sparse.paths);
   std::map<std::string, std::vector<std::string>> written;
-  Progress progress("teachers", sparse.size());
+  train::Progress progress("teachers", int64_t(sparse.size()));
   for (std::size_t i = 0; i < sparse.size(); ++i) {
     Tensor z = data::read_depth(sparse.paths[i]), image, K;
     try {
@@ -209,8 +175,9 @@ int run(const std::vector<std::string>& args) {
     } catch (const std::exception& e) {
       throw std::runtime_error(sparse.where(i) + " (" + sparse.paths[i] + "): " + e.what());
     }
-    progress.update(i + 1);
+    progress.update(int64_t(i) + 1);
   }
+  progress.finish();
   for (auto* t : run_list) {
     std::string lf = list_prefix.empty() ? data::resolve_path(root, (fs::path(out_dir) / (t->name + ".txt")).string())
                                          : list_prefix + "-" + t->name + ".txt";
