@@ -2,11 +2,96 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <stdexcept>
 #include <vector>
 
 namespace mondi::data {
+
+std::vector<double> shi_tomasi_response(const Tensor& image, CornerWindow window) {
+  const int64_t H = image.dim(0), W = image.dim(1), N = H * W;
+  const std::vector<double> px = image.to_vector();
+  const std::size_t n_px = std::size_t(N);
+  std::vector<double> grey(n_px), gxx(n_px), gxy(n_px), gyy(n_px);
+  for (std::size_t i = 0; i < n_px; ++i) grey[i] = 0.299 * px[3 * i] + 0.587 * px[3 * i + 1] + 0.114 * px[3 * i + 2];
+  auto g = [&](int64_t y, int64_t x) {
+    return grey[std::size_t(std::clamp<int64_t>(y, 0, H - 1) * W + std::clamp<int64_t>(x, 0, W - 1))];
+  };
+  for (int64_t y = 0; y < H; ++y)
+    for (int64_t x = 0; x < W; ++x) {
+      const double gx = 0.5 * (g(y, x + 1) - g(y, x - 1)), gy = 0.5 * (g(y + 1, x) - g(y - 1, x));
+      const std::size_t i = std::size_t(y * W + x);
+      gxx[i] = gx * gx, gxy[i] = gx * gy, gyy[i] = gy * gy;
+    }
+  std::vector<double> score(n_px, 0.0);
+  const bool box = window == CornerWindow::Box5;
+  const int64_t border = box ? 2 : 0;
+  for (int64_t y = border; y < H - border; ++y)
+    for (int64_t x = border; x < W - border; ++x) {
+      static constexpr double kBinomial[5] = {1, 4, 6, 4, 1};
+      double a = 0, b = 0, c = 0;
+      for (int64_t v = std::max<int64_t>(0, y - 2); v <= std::min<int64_t>(H - 1, y + 2); ++v)
+        for (int64_t u = std::max<int64_t>(0, x - 2); u <= std::min<int64_t>(W - 1, x + 2); ++u) {
+          const std::size_t j = std::size_t(v * W + u);
+          if (box) {
+            a += gxx[j], b += gxy[j], c += gyy[j];
+          } else {
+            const double w = kBinomial[v - y + 2] * kBinomial[u - x + 2] / 256.0;
+            a += w * gxx[j], b += w * gxy[j], c += w * gyy[j];
+          }
+        }
+      score[std::size_t(y * W + x)] = 0.5 * (a + c) - std::sqrt(0.25 * (a - c) * (a - c) + b * b);
+    }
+  return score;
+}
+
+std::vector<int64_t> corner_peaks(const std::vector<double>& score, const Tensor& depth, double min_response) {
+  const int64_t H = depth.dim(0), W = depth.dim(1);
+  const std::vector<double> d = depth.to_vector();
+  std::vector<int64_t> peaks;
+  for (int64_t y = 0; y < H; ++y)
+    for (int64_t x = 0; x < W; ++x) {
+      const int64_t i = y * W + x;
+      const double s = score[std::size_t(i)];
+      if (!(d[std::size_t(i)] > 0) || !(s > min_response)) continue;
+      bool is_max = true;
+      for (int64_t v = std::max<int64_t>(0, y - 1); is_max && v <= std::min<int64_t>(H - 1, y + 1); ++v)
+        for (int64_t u = std::max<int64_t>(0, x - 1); u <= std::min<int64_t>(W - 1, x + 1); ++u) {
+          const int64_t j = v * W + u;
+          if (j != i && (score[std::size_t(j)] > s || (score[std::size_t(j)] == s && j < i))) is_max = false;
+        }
+      if (is_max) peaks.push_back(i);
+    }
+  std::sort(peaks.begin(), peaks.end(), [&](int64_t a, int64_t b) {
+    return score[std::size_t(a)] != score[std::size_t(b)] ? score[std::size_t(a)] > score[std::size_t(b)] : a < b;
+  });
+  return peaks;
+}
+
+std::vector<int64_t> take_spaced(const std::vector<int64_t>& candidates, int64_t H, int64_t W, int min_distance,
+                                 int64_t max_n) {
+  // An occupancy grid of cell size min_distance: only the 3×3 neighbouring cells can be too close.
+  const int64_t cell = std::max(1, min_distance), md2 = int64_t(min_distance) * min_distance;
+  const int64_t GH = (H + cell - 1) / cell, GW = (W + cell - 1) / cell;
+  std::vector<std::vector<int64_t>> grid(std::size_t(GH * GW));
+  std::vector<int64_t> kept;
+  for (std::size_t k = 0; k < candidates.size() && int64_t(kept.size()) < max_n; ++k) {
+    const int64_t i = candidates[k], y = i / W, x = i % W, cy = y / cell, cx = x / cell;
+    bool free = true;
+    for (int64_t v = std::max<int64_t>(0, cy - 1); free && v <= std::min(GH - 1, cy + 1); ++v)
+      for (int64_t u = std::max<int64_t>(0, cx - 1); free && u <= std::min(GW - 1, cx + 1); ++u)
+        for (int64_t j : grid[std::size_t(v * GW + u)]) {
+          const int64_t dy = j / W - y, dx = j % W - x;
+          if (dy * dy + dx * dx < md2) {
+            free = false;
+            break;
+          }
+        }
+    if (!free) continue;
+    grid[std::size_t(cy * GW + cx)].push_back(i);
+    kept.push_back(i);
+  }
+  return kept;
+}
 
 Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, int n_points, int min_distance) {
   if (image.rank() != 3 || image.dim(2) != 3 || depth.rank() != 2 || image.dim(0) != depth.dim(0) ||
@@ -15,85 +100,30 @@ Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, int n_point
                                 shape_str(image.shape()) + " and " + shape_str(depth.shape()));
   if (n_points < 0 || min_distance < 0) throw std::invalid_argument("corner_sparse_depth: negative n_points/min_distance");
   const int64_t H = image.dim(0), W = image.dim(1), N = H * W;
-  Tensor im = image.to(DType::F32), z = depth.to(DType::F32);
-  const float* px = im.data<float>();
+  Tensor z = depth.to(DType::F32);
   const float* d = z.data<float>();
-
-  const std::size_t n_px = static_cast<std::size_t>(N);
-  std::vector<double> grey(n_px), gxx(n_px), gxy(n_px), gyy(n_px);
-  for (int64_t i = 0; i < N; ++i) grey[std::size_t(i)] = 0.299 * px[3 * i] + 0.587 * px[3 * i + 1] + 0.114 * px[3 * i + 2];
-  auto g = [&](int64_t y, int64_t x) { return grey[std::size_t(std::clamp<int64_t>(y, 0, H - 1) * W + std::clamp<int64_t>(x, 0, W - 1))]; };
-  for (int64_t y = 0; y < H; ++y)
-    for (int64_t x = 0; x < W; ++x) {
-      const double gx = 0.5 * (g(y, x + 1) - g(y, x - 1)), gy = 0.5 * (g(y + 1, x) - g(y - 1, x));
-      const std::size_t i = std::size_t(y * W + x);
-      gxx[i] = gx * gx, gxy[i] = gx * gy, gyy[i] = gy * gy;
-    }
-  std::vector<double> score(n_px, 0.0);
-  for (int64_t y = 0; y < H; ++y)
-    for (int64_t x = 0; x < W; ++x) {
-      static constexpr double kBinomial[5] = {1, 4, 6, 4, 1};
-      double a = 0, b = 0, c = 0;
-      for (int64_t v = std::max<int64_t>(0, y - 2); v <= std::min<int64_t>(H - 1, y + 2); ++v)
-        for (int64_t u = std::max<int64_t>(0, x - 2); u <= std::min<int64_t>(W - 1, x + 2); ++u) {
-          const std::size_t j = std::size_t(v * W + u);
-          const double w = kBinomial[v - y + 2] * kBinomial[u - x + 2] / 256.0;
-          a += w * gxx[j], b += w * gxy[j], c += w * gyy[j];
-        }
-      score[std::size_t(y * W + x)] = 0.5 * (a + c) - std::sqrt(0.25 * (a - c) * (a - c) + b * b);
-    }
-
-  std::vector<int64_t> corners, rest;
-  for (int64_t y = 0; y < H; ++y)
-    for (int64_t x = 0; x < W; ++x) {
-      const int64_t i = y * W + x;
-      if (!(d[i] > 0)) continue;
-      const double s = score[std::size_t(i)];
-      bool is_max = s > 0;
-      for (int64_t v = std::max<int64_t>(0, y - 1); is_max && v <= std::min<int64_t>(H - 1, y + 1); ++v)
-        for (int64_t u = std::max<int64_t>(0, x - 1); u <= std::min<int64_t>(W - 1, x + 1); ++u) {
-          const int64_t j = v * W + u;
-          if (j != i && (score[std::size_t(j)] > s || (score[std::size_t(j)] == s && j < i))) is_max = false;
-        }
-      (is_max ? corners : rest).push_back(i);
-    }
-  auto by_score = [&](int64_t a, int64_t b) {
-    return score[std::size_t(a)] != score[std::size_t(b)] ? score[std::size_t(a)] > score[std::size_t(b)] : a < b;
-  };
-  std::sort(corners.begin(), corners.end(), by_score);
+  const std::vector<double> score = shi_tomasi_response(image.to(DType::F32), CornerWindow::Binomial5);
+  const std::vector<int64_t> corners = corner_peaks(score, z, 0.0);
+  int64_t n_valid = 0;
+  for (int64_t i = 0; i < N; ++i) n_valid += d[i] > 0;
+  const int64_t want = std::min<int64_t>(n_points, n_valid);
 
   Tensor out = Tensor::zeros({H, W});
   float* o = out.data<float>();
-  const int64_t want = std::min<int64_t>(n_points, int64_t(corners.size() + rest.size()));
+  std::vector<char> used(std::size_t(N), 0);
   int64_t taken = 0;
-  std::vector<char> used_corner(corners.size(), 0);
-  // Greedy spacing through an occupancy grid of cell size min_distance.
-  const int64_t cell = std::max(1, min_distance);
-  const int64_t GH = (H + cell - 1) / cell, GW = (W + cell - 1) / cell;
-  std::vector<std::vector<int64_t>> grid(static_cast<std::size_t>(GH * GW));
-  for (std::size_t k = 0; k < corners.size() && taken < want; ++k) {
-    const int64_t i = corners[k], y = i / W, x = i % W, cy = y / cell, cx = x / cell;
-    bool free = true;
-    for (int64_t v = std::max<int64_t>(0, cy - 1); free && v <= std::min(GH - 1, cy + 1); ++v)
-      for (int64_t u = std::max<int64_t>(0, cx - 1); free && u <= std::min(GW - 1, cx + 1); ++u)
-        for (int64_t j : grid[std::size_t(v * GW + u)]) {
-          const int64_t dy = j / W - y, dx = j % W - x;
-          if (dy * dy + dx * dx < int64_t(min_distance) * min_distance) {
-            free = false;
-            break;
-          }
-        }
-    if (!free) continue;
-    grid[std::size_t(cy * GW + cx)].push_back(i);
-    o[i] = d[i];
-    used_corner[k] = 1;
-    ++taken;
-  }
-  if (taken < want) {  // top up: unused corners first, then any valid pixel, by score
-    std::vector<int64_t> fill;
-    for (std::size_t k = 0; k < corners.size(); ++k)
-      if (!used_corner[k]) fill.push_back(corners[k]);
-    std::sort(rest.begin(), rest.end(), by_score);
+  for (int64_t i : take_spaced(corners, H, W, min_distance, want)) o[i] = d[i], used[std::size_t(i)] = 1, ++taken;
+  if (taken < want) {  // top up: unused corners first, then any other valid pixel, by score
+    std::vector<char> is_corner(std::size_t(N), 0);
+    for (int64_t i : corners) is_corner[std::size_t(i)] = 1;
+    std::vector<int64_t> fill, rest;
+    for (int64_t i : corners)
+      if (!used[std::size_t(i)]) fill.push_back(i);
+    for (int64_t i = 0; i < N; ++i)
+      if (d[i] > 0 && !is_corner[std::size_t(i)]) rest.push_back(i);
+    std::sort(rest.begin(), rest.end(), [&](int64_t a, int64_t b) {
+      return score[std::size_t(a)] != score[std::size_t(b)] ? score[std::size_t(a)] > score[std::size_t(b)] : a < b;
+    });
     fill.insert(fill.end(), rest.begin(), rest.end());
     for (std::size_t k = 0; k < fill.size() && taken < want; ++k) o[fill[k]] = d[fill[k]], ++taken;
   }

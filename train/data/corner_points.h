@@ -7,9 +7,25 @@
 // local maxima with λ_min > 0 and valid depth, taken greedily by decreasing score (ties: lower pixel
 // index) at least `min_distance` px apart; if that leaves fewer than n points, the remaining
 // candidates (then any valid pixels, by score) fill up to n. Deterministic.
+#include <cstdint>
+#include <vector>
+
 #include "engine/tensor.h"
 
 namespace mondi::data {
+
+// The building blocks, shared with eval::simulate_corner_sparse.
+// Shi–Tomasi λ_min per pixel of image [H][W][3] (0..255). Binomial5: the weighted window above, clipped
+// at the border; Box5: the unweighted 5×5 sum, 0 within 2 px of the border.
+enum class CornerWindow { Binomial5, Box5 };
+std::vector<double> shi_tomasi_response(const Tensor& image, CornerWindow window);
+// Pixels with depth > 0 whose response exceeds min_response and is the maximum of their (clipped) 3×3
+// neighbourhood (ties: the lower pixel index wins), by decreasing response (ties: lower index first).
+std::vector<int64_t> corner_peaks(const std::vector<double>& response, const Tensor& depth, double min_response);
+// Greedily keeps candidates in the given order that lie at least min_distance px (Euclidean) from every
+// kept one, up to max_n; returns the kept ones in order.
+std::vector<int64_t> take_spaced(const std::vector<int64_t>& candidates, int64_t H, int64_t W, int min_distance,
+                                 int64_t max_n);
 
 // image [H][W][3] 0..255, depth [H][W] metres; returns [H][W] with exactly
 // min(n_points, #valid pixels) non-zero entries holding the depth there.

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "engine/rng.h"
+#include "train/data/corner_points.h"
 
 namespace mondi::eval {
 
@@ -25,74 +26,12 @@ Tensor simulate_corner_sparse(const Tensor& image, const Tensor& depth, int n_po
     throw std::invalid_argument("simulate_corner_sparse: image must be [H][W][3] like the depth");
   if (n_points < 1 || min_distance < 1)
     throw std::invalid_argument("simulate_corner_sparse: n_points and min_distance must be >= 1");
-  const std::vector<double> px = image.to_vector(), d = depth.to_vector();
-  const std::size_t n = std::size_t(H) * W;
-  std::vector<double> grey(n), ixx(n, 0), iyy(n, 0), ixy(n, 0), resp(n, 0);
-  for (std::size_t i = 0; i < n; ++i) grey[i] = 0.299 * px[3 * i] + 0.587 * px[3 * i + 1] + 0.114 * px[3 * i + 2];
-  auto G = [&](int y, int x) { return grey[std::size_t(std::clamp(y, 0, H - 1)) * W + std::clamp(x, 0, W - 1)]; };
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      double gx = 0.5 * (G(y, x + 1) - G(y, x - 1)), gy = 0.5 * (G(y + 1, x) - G(y - 1, x));
-      std::size_t i = std::size_t(y) * W + x;
-      ixx[i] = gx * gx;
-      iyy[i] = gy * gy;
-      ixy[i] = gx * gy;
-    }
-  for (int y = 2; y < H - 2; ++y)
-    for (int x = 2; x < W - 2; ++x) {
-      double a = 0, b = 0, c = 0;
-      for (int dy = -2; dy <= 2; ++dy)
-        for (int dx = -2; dx <= 2; ++dx) {
-          std::size_t j = std::size_t(y + dy) * W + x + dx;
-          a += ixx[j];
-          b += ixy[j];
-          c += iyy[j];
-        }
-      resp[std::size_t(y) * W + x] = 0.5 * (a + c) - std::sqrt(0.25 * (a - c) * (a - c) + b * b);
-    }
-  std::vector<int> cand;
-  for (int y = 1; y < H - 1; ++y)
-    for (int x = 1; x < W - 1; ++x) {
-      std::size_t i = std::size_t(y) * W + x;
-      if (!(resp[i] > 1e-9) || !(d[i] > 0)) continue;
-      bool peak = true;
-      for (int dy = -1; dy <= 1 && peak; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          std::size_t j = std::size_t(y + dy) * W + x + dx;
-          if (j == i) continue;
-          if (resp[j] > resp[i] || (resp[j] == resp[i] && j < i)) {
-            peak = false;
-            break;
-          }
-        }
-      if (peak) cand.push_back(int(i));
-    }
-  std::sort(cand.begin(), cand.end(), [&](int a, int b) { return resp[a] != resp[b] ? resp[a] > resp[b] : a < b; });
+  const std::vector<double> resp = data::shi_tomasi_response(image, data::CornerWindow::Box5);
+  const std::vector<int64_t> peaks = data::corner_peaks(resp, depth, 1e-9);
+  const std::vector<double> d = depth.to_vector();
   Tensor out = Tensor::zeros({H, W});
   float* o = out.data<float>();
-  std::vector<int> taken_y, taken_x;
-  const int cell = min_distance;
-  const int gh = (H + cell - 1) / cell, gw = (W + cell - 1) / cell;
-  std::vector<std::vector<int>> grid(std::size_t(gh) * gw);
-  int count = 0;
-  for (int i : cand) {
-    if (count >= n_points) break;
-    int y = i / W, x = i % W, cy = y / cell, cx = x / cell;
-    bool ok = true;
-    for (int gy = std::max(0, cy - 1); gy <= std::min(gh - 1, cy + 1) && ok; ++gy)
-      for (int gx = std::max(0, cx - 1); gx <= std::min(gw - 1, cx + 1) && ok; ++gx)
-        for (int j : grid[std::size_t(gy) * gw + gx]) {
-          int yy = j / W, xx = j % W;
-          if ((yy - y) * (yy - y) + (xx - x) * (xx - x) < min_distance * min_distance) {
-            ok = false;
-            break;
-          }
-        }
-    if (!ok) continue;
-    grid[std::size_t(cy) * gw + cx].push_back(i);
-    o[i] = float(d[i]);
-    ++count;
-  }
+  for (int64_t i : data::take_spaced(peaks, H, W, min_distance, n_points)) o[i] = float(d[std::size_t(i)]);
   return out;
 }
 
