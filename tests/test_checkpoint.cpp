@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 #include "engine/adam.h"
 #include "engine/ops.h"
@@ -54,6 +55,26 @@ std::string error_of(F&& f) {
 }
 
 }  // namespace
+
+TEST_CASE("crc32: the IEEE check value, and the 8-byte fold agrees with the bitwise definition") {
+  CHECK(crc32("123456789", 9) == 0xCBF43926u);
+  CHECK(crc32("", 0) == 0u);
+  auto bitwise = [](const uint8_t* p, size_t n) {
+    uint32_t c = ~0u;
+    for (size_t i = 0; i < n; ++i) {
+      c ^= p[i];
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+    }
+    return ~c;
+  };
+  std::vector<uint8_t> buf(1000);
+  for (size_t i = 0; i < buf.size(); ++i) buf[i] = uint8_t((i * 2654435761u) >> 13);
+  for (size_t n : {1, 7, 8, 9, 63, 64, 65, 999}) {
+    INFO("n = " << n);
+    CHECK(crc32(buf.data() + 1, n) == bitwise(buf.data() + 1, n));  // unaligned start
+    CHECK(crc32(buf.data() + 1 + n / 3, n - n / 3, crc32(buf.data() + 1, n / 3)) == bitwise(buf.data() + 1, n));
+  }
+}
 
 TEST_CASE("round trip: parameters, buffers, Adam state, configuration, step") {
   DepthNet net(small_config(), 3);
