@@ -304,36 +304,113 @@ void pack_dy(const ConvGeom& g, const float* dy, int gi, long k0, int kc, int c0
 
 // dw[(ky,kx,ci)][co] += Σ_pixels X[(ky,kx,ci)][pixel] · dy[pixel][co], per group. Pixels are split into
 // nc fixed chunks (by shape); chunk ch accumulates its own partial sum, and the partials are added in
-// chunk order. With few output channels (cog ≤ one vector) the product is computed transposed,
-// dwᵀ = dyᵀ·Xᵀ, so the wide dimension (ky,kx,ci) fills the vector registers.
+// chunk order. Three ways to run the product, all with the same per-element sums (fma(a, b, c) is
+// symmetric in a and b, and pixels are summed in the same order), hence the same bits:
+//   - in place (groups = 1, kernel rows of ≥ 2 vectors): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
+//     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x: every panel row is read
+//     in place through a pointer (a zero-padded copy only where the row leaves the image), and only
+//     dy is packed;
+//   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed, so the wide
+//     dimension (ky,kx,ci) fills the vector registers;
+//   - normal: dw = X·dy with X packed in blocks of kPackRows rows.
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw) {
   g.validate();
   if (g.depthwise()) return depthwise_backward_weights(g, x, dy, dw);
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
   const long P = long(g.N) * Ho * Wo;
   const int Mw = g.KH * g.KW * cig;  // rows (ky, kx, ci) of the weight gradient of one group
+  const int row_len = g.KW * cig;    // entries (kx, ci) of one kernel row
   const long wg = long(Mw) * cog;
   long nc = std::min<long>((P + kMinChunk - 1) / kMinChunk, kMaxChunks);
   nc = std::max<long>(1, std::min<long>(nc, kPartialBudget / wg));
   const long CH = (P + nc - 1) / nc;
   nc = (P + CH - 1) / CH;
-  const bool transposed = cog <= L && Mw > cog;
-  // Normal: rows (ky,kx,ci), panels over co. Transposed: rows co, panels over (ky,kx,ci).
-  const std::vector<Panel> panels = make_panels(transposed ? Mw : cog);
+  const bool inplace = g.groups == 1 && row_len >= 2 * L;
+  const bool transposed = inplace || (cog <= L && Mw > cog);
+  // Normal: rows (ky,kx,ci), panels over co. Transposed: rows co, panels over (ky,kx,ci) (in place:
+  // per kernel row, panel_ky[p] its row).
+  std::vector<Panel> panels;
+  std::vector<int> panel_ky;
+  if (inplace) {
+    for (int ky = 0; ky < g.KH; ++ky)
+      for (Panel pn : make_panels(row_len)) {
+        pn.n0 += ky * row_len;
+        panels.push_back(pn);
+        panel_ky.push_back(ky);
+      }
+  } else {
+    panels = make_panels(transposed ? Mw : cog);
+  }
+  const int np = int(panels.size());
   const int rows = transposed ? cog : Mw;
   float* part = thread_scratch(6).get(size_t(nc * wg));  // [ch][rows][cols]
   const bool par = g.macs() > 2e5;
   long btot = 0;
   for (const Panel& pn : panels) btot += long(kKBlock) * pn.nr();
-  // Packed A: kPackRows rows per pixel (normal), or the co of dy padded to one vector (transposed).
-  const int astride = transposed ? L : kPackRows;
+  // Packed A: kPackRows rows per pixel (normal), the co of dy padded to one vector (transposed), or all
+  // co of dy with room for one more tile (in place).
+  const int astride = inplace ? cog + kMaxMR : transposed ? L : kPackRows;
   const int nmb = transposed ? 1 : (Mw + kPackRows - 1) / kPackRows;
-  const int ngrp = (nmb + kPackGroup - 1) / kPackGroup;
+  // Work items: chunk × group of row blocks (normal) or of column panels (in place).
+  const int ngrp = inplace ? (np + kPackGroup - 1) / kPackGroup : (nmb + kPackGroup - 1) / kPackGroup;
+  const float* x_end = x + g.x_size();
 
   for (int gi = 0; gi < g.groups; ++gi) {
 #pragma omp parallel for schedule(dynamic, 1) if (par)
     for (long it = 0; it < nc * ngrp; ++it) {
       const long ch = it / ngrp;
+      if (inplace) {
+        const int p0 = int(it % ngrp) * kPackGroup, p1 = std::min(np, p0 + kPackGroup);
+        float* ap = thread_scratch(3).get(size_t(kKBlock) * astride);
+        float* pad_rows = thread_scratch(4).get(size_t(btot));
+        auto& bptr = tl_vec<std::vector<const float*>>(2);
+        bptr.resize(size_t(kKBlock) * np);
+        PatchPacker pk{g, x, 0, cig, {}, {}, {}, {}};
+        const long pend = std::min(P, (ch + 1) * CH);
+        for (long k0 = ch * CH; k0 < pend; k0 += kKBlock) {
+          const int kc = int(std::min<long>(kKBlock, pend - k0));
+          const bool acc = k0 != ch * CH;
+          pk.set_pixels(k0, kc);
+          pack_dy(g, dy, 0, k0, kc, 0, cog, ap, astride);
+          float* pad = pad_rows;
+          for (int p = p0; p < p1; ++p) {
+            const Panel& pn = panels[p];
+            const int ky = panel_ky[p], j0 = pn.n0 - ky * row_len, nr = pn.nr();
+            const int kx0 = j0 / cig, ci0 = j0 % cig, kx1 = (j0 + pn.ncols - 1) / cig;
+            const float** b = bptr.data() + long(p) * kKBlock;
+            for (int k = 0; k < kc; ++k) {
+              const int iy = pk.iy0[k] + ky, ix0 = pk.ix0[k];
+              if (iy < 0 || iy >= g.H) {
+                b[k] = zeros(size_t(kMaxNV) * L);
+                continue;
+              }
+              const float* row = x + pk.base[k] + long(iy) * g.W * g.Cin;
+              const float* src = row + long(ix0 + kx0) * g.Cin + ci0;
+              if (ix0 + kx0 >= 0 && ix0 + kx1 < g.W && src + nr <= x_end) {
+                b[k] = src;
+                continue;
+              }
+              for (int j = 0; j < nr; ++j) {
+                const int col = j0 + j, ix = ix0 + col / cig;
+                pad[j] = j < pn.ncols && ix >= 0 && ix < g.W ? row[long(ix) * g.Cin + col % cig] : 0.f;
+              }
+              b[k] = pad;
+              pad += nr;
+            }
+          }
+          for (int p = p0; p < p1; ++p) {
+            const Panel& pn = panels[p];
+            const int mr = pn.mr();
+            for (int t = 0; t < cog; t += mr) {
+              const int tr = std::min(mr, cog - t);
+              float* c[kMaxMR];
+              for (int m = 0; m < tr; ++m) c[m] = part + ch * wg + long(t + m) * Mw + pn.n0;
+              run_packed_bptr(pn, kc, ap + t, astride, bptr.data() + long(p) * kKBlock, c, tr, acc);
+            }
+          }
+        }
+        continue;
+      }
       const int mb0 = int(it % ngrp) * kPackGroup, mb1 = std::min(nmb, mb0 + kPackGroup);
       float* bp = thread_scratch(2).get(size_t(btot));
       float* ap = thread_scratch(3).get(size_t(kKBlock) * astride + kMaxMR);

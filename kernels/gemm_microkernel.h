@@ -117,20 +117,22 @@ void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, f
   store_tile<MR, NV>(acc, c, mrows, ncols, accumulate, ep);
 }
 
-// A from a packed panel: row m of step k at a[k·astride + m] (astride ≥ MR).
-template <int MR, int NV>
-void ukr_packed(int K, const float* a, int astride, const float* b, float* const* c, int mrows, int ncols,
-                bool accumulate, const Epilogue& ep) {
-  constexpr int NR = NV * L;
+// A from a packed panel: row m of step k at a[k·astride + m] (astride ≥ MR). B row k (NR floats) is
+// brow(k): a packed panel [K][NR] (ukr_packed, aligned loads), or one pointer per step read in place
+// (ukr_packed_bptr, unaligned loads; the patch rows of a convolution's input).
+template <int MR, int NV, bool Aligned, class BRow>
+inline void ukr_packed_a(int K, const float* a, int astride, BRow brow, float* const* c, int mrows, int ncols,
+                         bool accumulate, const Epilogue& ep) {
   vfloat acc[MR][NV];
 #pragma GCC unroll 16
   for (int m = 0; m < MR; ++m)
 #pragma GCC unroll 3
     for (int v = 0; v < NV; ++v) acc[m][v] = vfloat(0.f);
   for (int k = 0; k < K; ++k) {
+    const float* bk = brow(k);
     vfloat bv[NV];
 #pragma GCC unroll 3
-    for (int v = 0; v < NV; ++v) bv[v] = vfloat::load_aligned(b + v * L);
+    for (int v = 0; v < NV; ++v) bv[v] = Aligned ? vfloat::load_aligned(bk + v * L) : vfloat::load_unaligned(bk + v * L);
 #pragma GCC unroll 16
     for (int m = 0; m < MR; ++m) {
       vfloat av(a[m]);
@@ -138,9 +140,21 @@ void ukr_packed(int K, const float* a, int astride, const float* b, float* const
       for (int v = 0; v < NV; ++v) acc[m][v] = fmadd(av, bv[v], acc[m][v]);
     }
     a += astride;
-    b += NR;
   }
   store_tile<MR, NV>(acc, c, mrows, ncols, accumulate, ep);
+}
+
+template <int MR, int NV>
+void ukr_packed(int K, const float* a, int astride, const float* b, float* const* c, int mrows, int ncols,
+                bool accumulate, const Epilogue& ep) {
+  ukr_packed_a<MR, NV, true>(K, a, astride, [b](int k) { return b + long(k) * NV * L; }, c, mrows, ncols, accumulate,
+                             ep);
+}
+
+template <int MR, int NV>
+void ukr_packed_bptr(int K, const float* a, int astride, const float* const* b, float* const* c, int mrows,
+                     int ncols, bool accumulate) {
+  ukr_packed_a<MR, NV, false>(K, a, astride, [b](int k) { return b[k]; }, c, mrows, ncols, accumulate, Epilogue{});
 }
 
 inline void run_rows(const Panel& p, int nseg, const int* len, const float* const* a, const float* b,
@@ -158,6 +172,15 @@ inline void run_packed(const Panel& p, int K, const float* a, int astride, const
     case 1: ukr_packed<mr_for(1), 1>(K, a, astride, b, c, mrows, p.ncols, accumulate, ep); break;
     case 2: ukr_packed<mr_for(2), 2>(K, a, astride, b, c, mrows, p.ncols, accumulate, ep); break;
     default: ukr_packed<mr_for(3), 3>(K, a, astride, b, c, mrows, p.ncols, accumulate, ep); break;
+  }
+}
+
+inline void run_packed_bptr(const Panel& p, int K, const float* a, int astride, const float* const* b,
+                            float* const* c, int mrows, bool accumulate) {
+  switch (p.nv) {
+    case 1: ukr_packed_bptr<mr_for(1), 1>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    case 2: ukr_packed_bptr<mr_for(2), 2>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    default: ukr_packed_bptr<mr_for(3), 3>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
   }
 }
 

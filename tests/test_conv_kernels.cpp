@@ -39,6 +39,9 @@ const std::vector<ConvGeom>& shapes() {
       // wide rows, so whole row tiles lie inside the image (the contiguous kernel-row segments)
       geom(1, 5, 40, 16, 16, 3, 1, 1, 1), geom(1, 4, 50, 3, 48, 3, 1, 1, 1), geom(2, 6, 64, 5, 20, 3, 2, 1, 1),
       geom(1, 5, 70, 12, 24, 5, 1, 2, 1), geom(1, 4, 66, 8, 8, 3, 2, 1, 1),
+      // kernel rows of >= 2 vectors: backward_weights reads the patch rows of x in place
+      geom(2, 6, 7, 40, 24, 1, 1, 0, 1),  geom(1, 7, 9, 64, 50, 1, 1, 0, 1), geom(2, 9, 11, 32, 7, 3, 1, 1, 1),
+      geom(1, 9, 10, 16, 40, 3, 2, 1, 1), geom(1, 6, 9, 24, 20, 5, 1, 2, 1), geom(2, 5, 6, 48, 96, 3, 2, 1, 1),
   };
   return v;
 }
