@@ -354,6 +354,7 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
   // Work items: chunk × group of row blocks (normal) or of column panels (in place).
   const int ngrp = inplace ? (np + kPackGroup - 1) / kPackGroup : (nmb + kPackGroup - 1) / kPackGroup;
   const float* x_end = x + g.x_size();
+  const float* zero_row = zeros(size_t(kMaxNV) * L);
 
   for (int gi = 0; gi < g.groups; ++gi) {
 #pragma omp parallel for schedule(dynamic, 1) if (par)
@@ -381,7 +382,7 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
             for (int k = 0; k < kc; ++k) {
               const int iy = pk.iy0[k] + ky, ix0 = pk.ix0[k];
               if (iy < 0 || iy >= g.H) {
-                b[k] = zeros(size_t(kMaxNV) * L);
+                b[k] = zero_row;
                 continue;
               }
               const float* row = x + pk.base[k] + long(iy) * g.W * g.Cin;
