@@ -4,11 +4,13 @@
 #include <doctest/doctest.h>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -57,14 +59,22 @@ int count_lines(const fs::path& f) {
   return n;
 }
 
+// A per-process folder, removed at exit unless MONDI_KEEP_TEST_FILES is set (to look at the outputs).
+struct WorkDir {
+  fs::path path = fs::temp_directory_path() / ("mondi_test_cli_" + std::to_string(::getpid()));
+  WorkDir() {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~WorkDir() {
+    std::error_code ec;
+    if (!std::getenv("MONDI_KEEP_TEST_FILES")) fs::remove_all(path, ec);
+  }
+};
+
 const fs::path& work() {
-  static const fs::path w = [] {
-    fs::path d = fs::temp_directory_path() / "mondi_test_cli";
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
-  return w;
+  static const WorkDir w;
+  return w.path;
 }
 
 // VOID-style: 6 training triplets at 64x96 with 60 points; teachers from a nested 30-point subset.
