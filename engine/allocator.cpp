@@ -22,9 +22,9 @@ std::size_t size_class(std::size_t bytes) {
 }
 
 // Blocks of 8 MiB and more are 2 MiB-aligned whole huge pages and advised MADV_HUGEPAGE: the first
-// touch then faults one 2 MiB page instead of 512 small ones, which is most of a first training step's
-// time at batch 8 (13 GB of tensors), and the TLB covers the large gathers of the warps. Rounding the
-// size up to 2 MiB wastes at most 1 MiB per block (size classes ≥ 8 MiB are multiples of 1 MiB).
+// touch then faults one 2 MiB page instead of 512 small ones (measured: the first batch-8 training
+// step, 11–13 GB of tensors, went from 55 s to 17–26 s). Rounding the size up to 2 MiB wastes at most
+// 1 MiB per block (size classes ≥ 8 MiB are multiples of 1 MiB).
 constexpr std::size_t kHugePage = std::size_t(2) << 20;
 constexpr std::size_t kHugeFrom = std::size_t(8) << 20;
 
