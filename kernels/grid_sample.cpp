@@ -254,6 +254,20 @@ inline void load_xy(const float* xy, const bi& idx2, bf& xs, bf& ys) {
   ys = gather(xy + 1, idx2);
 }
 
+// A sample can touch the image when its top-left corner (x₀, y₀) lies in [−1, W−1] × [−1, H−1].
+inline bool in_reach(const Tap<float>& t, const SampleGeom& g) {
+  return t.x0 >= -1 && t.x0 <= g.W - 1 && t.y0 >= -1 && t.y0 <= g.H - 1;
+}
+
+// The same for L consecutive samples at c (interleaved x, y): returns floor(y), sets `ok` per lane.
+inline bf floor_y_in_reach(const SampleGeom& g, const float* c, const bi& idx2, xsimd::batch_bool<float>& ok) {
+  bf xs, ys, m;
+  load_xy(c, idx2, xs, ys);
+  const bf fx = xsimd::floor(pad_v(xs, g.W, g.padding, m)), fy = xsimd::floor(pad_v(ys, g.H, g.padding, m));
+  ok = (fx >= bf(-1.f)) & (fx <= bf(float(g.W - 1))) & (fy >= bf(-1.f)) & (fy <= bf(float(g.H - 1)));
+  return fy;
+}
+
 // o[j·C + c] = v[c][j] for the L samples of a chunk (C ≤ kGatherChannels).
 inline void store_channels(const bf* v, int C, float* o) {
   if (C == 1) {
@@ -457,16 +471,13 @@ void image_grad_bucketed(const SampleGeom& g, const float* coords, const float* 
     const int64_t t0 = r * g.Wo;
     int i = 0;
     for (; i + L <= g.Wo; i += L) {
-      bf xs, ys, m;
-      load_xy(coords + 2 * (t0 + i), idx2, xs, ys);
-      const bf fx = xsimd::floor(pad_v(xs, g.W, g.padding, m)), fy = xsimd::floor(pad_v(ys, g.H, g.padding, m));
-      const auto ok = (fx >= bf(-1.f)) & (fx <= bf(float(g.W - 1))) & (fy >= bf(-1.f)) & (fy <= bf(float(g.H - 1)));
+      xsimd::batch_bool<float> ok;
+      const bf fy = floor_y_in_reach(g, coords + 2 * (t0 + i), idx2, ok);
       xsimd::to_int(xsimd::select(ok, fy + bf(1.f), bf(-1.f))).store_unaligned(key + t0 + i);
     }
     for (; i < g.Wo; ++i) {
       const Tap<float> tap = make_tap(coords + 2 * (t0 + i), g.H, g.W, g.C, g.padding);
-      const bool ok = tap.x0 >= -1 && tap.x0 <= g.W - 1 && tap.y0 >= -1 && tap.y0 <= g.H - 1;
-      key[t0 + i] = ok ? tap.y0 + 1 : -1;
+      key[t0 + i] = in_reach(tap, g) ? tap.y0 + 1 : -1;
     }
   }
 #pragma omp parallel for schedule(static)
@@ -548,10 +559,8 @@ void row_spans(const SampleGeom& g, const float* coords, int32_t* lo, int32_t* h
     bf mn = big, mx = -big;
     int i = 0;
     for (; i + L <= g.Wo; i += L) {
-      bf xs, ys, m;
-      load_xy(coords + 2 * (t0 + i), idx2, xs, ys);
-      const bf fx = xsimd::floor(pad_v(xs, g.W, g.padding, m)), fy = xsimd::floor(pad_v(ys, g.H, g.padding, m));
-      const auto ok = (fx >= bf(-1.f)) & (fx <= bf(float(g.W - 1))) & (fy >= bf(-1.f)) & (fy <= bf(float(g.H - 1)));
+      xsimd::batch_bool<float> ok;
+      const bf fy = floor_y_in_reach(g, coords + 2 * (t0 + i), idx2, ok);
       mn = xsimd::min(mn, xsimd::select(ok, fy, big));
       mx = xsimd::max(mx, xsimd::select(ok, fy, -big));
     }
@@ -562,8 +571,7 @@ void row_spans(const SampleGeom& g, const float* coords, int32_t* lo, int32_t* h
     for (int j = 0; j < L; ++j) a = std::min(a, int32_t(vmn[j])), b = std::max(b, int32_t(vmx[j]));
     for (; i < g.Wo; ++i) {
       const Tap<float> tap = make_tap(coords + 2 * (t0 + i), g.H, g.W, g.C, g.padding);
-      if (tap.x0 >= -1 && tap.x0 <= g.W - 1 && tap.y0 >= -1 && tap.y0 <= g.H - 1)
-        a = std::min(a, tap.y0), b = std::max(b, tap.y0);
+      if (in_reach(tap, g)) a = std::min(a, tap.y0), b = std::max(b, tap.y0);
     }
     lo[r] = a, hi[r] = b;
   }
