@@ -1,26 +1,62 @@
 #include "engine/npy.h"
 
 #include <cstring>
-#include <fstream>
+#include <string>
+
+#include "engine/file_reader.h"
+#include "engine/file_writer.h"
 #include <stdexcept>
 #include <vector>
 
 namespace mondi {
 namespace {
 
+constexpr uint64_t kMaxBytes = uint64_t(1) << 30;  // largest .npy file the reader accepts
+
 std::runtime_error npy_error(const std::string& path, const std::string& what) {
   return std::runtime_error("npy: " + path + ": " + what);
 }
 
+// The header is a Python dict literal; we accept exactly the form numpy writes:
+// {'descr': '<f4', 'fortran_order': False, 'shape': (3, 3), } (keys in any order, spaces free).
+// Returns the raw text of the value of `key` ("" when absent or malformed).
 std::string dict_value(const std::string& header, const std::string& key) {
-  auto k = header.find("'" + key + "'");
+  const auto k = header.find("'" + key + "'");
   if (k == std::string::npos) return {};
-  auto colon = header.find(':', k);
-  auto start = header.find_first_not_of(' ', colon + 1);
-  if (header[start] == '(') return header.substr(start, header.find(')', start) - start + 1);
-  if (header[start] == '\'') return header.substr(start + 1, header.find('\'', start + 1) - start - 1);
-  auto end = header.find_first_of(",}", start);
-  return header.substr(start, end - start);
+  const auto colon = header.find(':', k);
+  if (colon == std::string::npos) return {};
+  const auto start = header.find_first_not_of(' ', colon + 1);
+  if (start == std::string::npos) return {};
+  if (header[start] == '(') {
+    const auto close = header.find(')', start);
+    return close == std::string::npos ? std::string() : header.substr(start, close - start + 1);
+  }
+  if (header[start] == '\'') {
+    const auto close = header.find('\'', start + 1);
+    return close == std::string::npos ? std::string() : header.substr(start + 1, close - start - 1);
+  }
+  const auto end = header.find_first_of(",}", start);
+  return end == std::string::npos ? std::string() : header.substr(start, end - start);
+}
+
+// "(a, b, c)", "(a,)" or "()" → dims; each a decimal ≤ 2^40, so no token can overflow.
+Shape parse_shape(const std::string& text, const std::string& path) {
+  if (text.size() < 2 || text.front() != '(' || text.back() != ')') throw FormatError(path, "malformed shape '" + text + "'");
+  std::vector<std::string> toks(1);
+  for (std::size_t i = 1; i + 1 < text.size(); ++i) {
+    if (text[i] == ',') toks.emplace_back();
+    else if (text[i] != ' ') toks.back() += text[i];
+  }
+  if (toks.back().empty()) toks.pop_back();  // "(3,)" and "()"
+  Shape shape;
+  for (const auto& d : toks) {
+    if (d.empty() || d.size() > 13 || d.find_first_not_of("0123456789") != std::string::npos)
+      throw FormatError(path, "bad dimension '" + d + "' in shape " + text);
+    const int64_t v = std::stoll(d);
+    if (v > (int64_t(1) << 40)) throw FormatError(path, "dimension " + d + " too large in shape " + text);
+    shape.push_back(v);
+  }
+  return shape;
 }
 
 template <class Src, class Dst> void convert(const char* src, Dst* dst, int64_t n) {
@@ -55,46 +91,34 @@ std::size_t descr_size(const std::string& d) {
 }  // namespace
 
 Tensor load_npy(const std::string& path, DType as) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw npy_error(path, "cannot open file");
-  char magic[8];
-  if (!f.read(magic, 8) || std::memcmp(magic, "\x93NUMPY", 6) != 0) throw npy_error(path, "not a .npy file (bad magic)");
+  const std::string buf = read_file_bytes(path, kMaxBytes, "npy");
+  ByteReader r(buf, "npy: " + path);
+  const char* magic = r.take(8, "magic");
+  if (std::memcmp(magic, "\x93NUMPY", 6) != 0) r.fail("not a .npy file (bad magic)");
   uint32_t hlen = 0;
-  if (magic[6] == 1) {
-    uint8_t b[2];
-    if (!f.read(reinterpret_cast<char*>(b), 2)) throw npy_error(path, "truncated header");
-    hlen = b[0] | (b[1] << 8);
-  } else if (magic[6] == 2 || magic[6] == 3) {
-    uint8_t b[4];
-    if (!f.read(reinterpret_cast<char*>(b), 4)) throw npy_error(path, "truncated header");
-    hlen = b[0] | (b[1] << 8) | (b[2] << 16) | (uint32_t(b[3]) << 24);
-  } else {
-    throw npy_error(path, "unsupported format version " + std::to_string(int(magic[6])));
-  }
-  if (hlen > (1u << 20)) throw npy_error(path, "header too large");
-  std::string header(hlen, '\0');
-  if (!f.read(header.data(), hlen)) throw npy_error(path, "truncated header");
-  std::string descr = dict_value(header, "descr");
-  if (dict_value(header, "fortran_order") == "True") throw npy_error(path, "Fortran-ordered arrays are not supported");
-  std::string shp = dict_value(header, "shape");
-  if (descr.empty() || shp.empty()) throw npy_error(path, "malformed header");
-  Shape shape;
-  for (std::size_t i = 1; i < shp.size();) {
-    std::size_t j = shp.find_first_of(",)", i);
-    std::string tok = shp.substr(i, j - i);
-    if (tok.find_first_not_of(' ') != std::string::npos) shape.push_back(std::stoll(tok));
-    if (j == std::string::npos || shp[j] == ')') break;
-    i = j + 1;
-  }
-  std::size_t es = descr_size(descr);
-  if (!es) throw npy_error(path, "unsupported dtype '" + descr + "'");
-  int64_t n = shape_numel(shape);
-  std::vector<char> raw(std::size_t(n) * es);
-  if (!f.read(raw.data(), std::streamsize(raw.size()))) throw npy_error(path, "truncated data (expected " +
-                                                                         std::to_string(raw.size()) + " bytes)");
+  if (magic[6] == 1) hlen = r.le<uint16_t>("header length");
+  else if (magic[6] == 2 || magic[6] == 3) hlen = r.le<uint32_t>("header length");
+  else r.fail("unsupported format version " + std::to_string(int(uint8_t(magic[6]))));
+  if (hlen > (1u << 16)) r.fail("header of " + std::to_string(hlen) + " bytes is too large");
+  const std::string header(r.take(hlen, "header"), hlen);
+  if (header.find('\0') != std::string::npos) r.fail("binary data in the header");
+  const std::string descr = dict_value(header, "descr");
+  const std::string order = dict_value(header, "fortran_order");
+  const std::string shp = dict_value(header, "shape");
+  if (descr.empty() || shp.empty() || order.empty()) r.fail("malformed header");
+  if (order == "True") r.fail("Fortran-ordered arrays are not supported");
+  if (order != "False") r.fail("malformed fortran_order '" + order + "'");
+  const std::size_t es = descr_size(descr);
+  if (!es) r.fail("unsupported dtype '" + descr + "'");
+  const Shape shape = parse_shape(shp, "npy: " + path);
+  const uint64_t n = checked_numel(shape, kMaxBytes / es, "npy: " + path, "shape " + shp);
+  if (n * es != r.remaining())
+    r.fail("data holds " + std::to_string(r.remaining()) + " bytes, shape " + shp + " of " + descr + " needs " +
+           std::to_string(n * es));
+  const char* raw = r.take(n * es, "data");
   Tensor t = Tensor::empty(shape, as);
-  if (as == DType::F32) convert_any(descr, raw.data(), t.data<float>(), n, path);
-  else convert_any(descr, raw.data(), t.data<double>(), n, path);
+  if (as == DType::F32) convert_any(descr, raw, t.data<float>(), int64_t(n), path);
+  else convert_any(descr, raw, t.data<double>(), int64_t(n), path);
   return t;
 }
 
@@ -107,15 +131,13 @@ void save_npy(const std::string& path, const Tensor& t) {
   std::size_t total = 10 + header.size() + 1;
   header.append((64 - total % 64) % 64, ' ');
   header += '\n';
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw npy_error(path, "cannot open for writing");
-  f.write("\x93NUMPY\x01\x00", 8);
-  uint16_t hl = uint16_t(header.size());
-  char hb[2] = {char(hl & 0xff), char(hl >> 8)};
-  f.write(hb, 2);
-  f.write(header.data(), std::streamsize(header.size()));
-  f.write(static_cast<const char*>(t.raw()), std::streamsize(t.bytes()));
-  if (!f) throw npy_error(path, "write failed");
+  std::string bytes("\x93NUMPY\x01\x00", 8);
+  const uint16_t hl = uint16_t(header.size());
+  bytes += char(hl & 0xff);
+  bytes += char(hl >> 8);
+  bytes += header;
+  bytes.append(static_cast<const char*>(t.raw()), t.bytes());
+  write_file_atomic(path, bytes);
 }
 
 }  // namespace mondi

@@ -1,15 +1,14 @@
 #include "engine/png.h"
 
 #include <array>
-#include <atomic>
+#include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <stdexcept>
-#include <unistd.h>
+
+#include "engine/file_reader.h"
+#include "engine/file_writer.h"
 
 #define STB_IMAGE_IMPLEMENTATION
 #define STBI_ONLY_PNG
@@ -27,59 +26,6 @@ std::runtime_error png_error(const std::string& path, const std::string& what) {
 
 constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
 
-std::vector<uint8_t> read_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary | std::ios::ate);
-  if (!f) throw png_error(path, std::filesystem::exists(path) ? "cannot open file" : "file not found");
-  std::streamoff n = f.tellg();
-  if (n < 0) throw png_error(path, "cannot read file");
-  std::vector<uint8_t> buf(static_cast<std::size_t>(n));
-  f.seekg(0);
-  if (n > 0 && !f.read(reinterpret_cast<char*>(buf.data()), n)) throw png_error(path, "cannot read file");
-  if (buf.size() < 8 || std::memcmp(buf.data(), kSignature, 8) != 0) throw png_error(path, "not a PNG file (bad signature)");
-  return buf;
-}
-
-struct PngInfo {
-  int W = 0, H = 0, C = 0;
-  bool is16 = false;
-};
-
-PngInfo probe(const std::string& path, const std::vector<uint8_t>& buf) {
-  PngInfo info;
-  if (!stbi_info_from_memory(buf.data(), int(buf.size()), &info.W, &info.H, &info.C))
-    throw png_error(path, std::string("corrupt PNG header (") + stbi_failure_reason() + ")");
-  info.is16 = stbi_is_16_bit_from_memory(buf.data(), int(buf.size())) != 0;
-  return info;
-}
-
-std::string describe(const PngInfo& i) {
-  return std::to_string(i.is16 ? 16 : 8) + "-bit with " + std::to_string(i.C) + " channel" + (i.C == 1 ? "" : "s");
-}
-
-// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so readers
-// never see a half-written file.
-void write_atomic(const std::string& path, const std::vector<uint8_t>& bytes) {
-  static std::atomic<uint64_t> counter{0};
-  std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw png_error(path, "cannot open for writing (temporary " + tmp + ")");
-    f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-    f.flush();
-    if (!f) {
-      f.close();
-      std::remove(tmp.c_str());
-      throw png_error(path, "write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw png_error(path, "cannot rename temporary file: " + ec.message());
-  }
-}
-
 // CRC-32 (ISO 3309, polynomial 0xEDB88320 reflected), as PNG chunks require.
 uint32_t crc32(const uint8_t* p, std::size_t n, uint32_t crc = 0xFFFFFFFFu) {
   static const std::array<uint32_t, 256> table = [] {
@@ -93,6 +39,104 @@ uint32_t crc32(const uint8_t* p, std::size_t n, uint32_t crc = 0xFFFFFFFFu) {
   }();
   for (std::size_t i = 0; i < n; ++i) crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
   return crc;
+}
+
+// Largest image the readers accept: 16384 on a side and 2^26 pixels (8× a 16-megapixel frame's
+// pixel count would be far beyond any depth-completion input); files up to 512 MiB.
+constexpr uint32_t kMaxSide = 16384;
+constexpr uint64_t kMaxPixels = uint64_t(1) << 26;
+constexpr uint64_t kMaxFileBytes = uint64_t(512) << 20;
+
+std::string stb_reason() {
+  const char* r = stbi_failure_reason();
+  return r ? r : "unknown decoder error";
+}
+
+struct PngInfo {
+  int W = 0, H = 0, C = 0;
+  bool is16 = false;
+};
+
+// Walks every chunk before anything is decoded (PNG spec §5): each length must fit in the file and be
+// at most 2^31 − 1, each CRC-32 must match, IHDR must come first with a valid size, bit depth and
+// colour type, the critical chunks must be known, IDAT must exist and IEND must end the stream.
+// stb_image checks none of the CRCs, so without this a damaged file would decode to garbage.
+PngInfo validate(const std::string& path, const std::string& buf) {
+  ByteReader r(buf, "png: " + path);
+  if (buf.size() < 8 || std::memcmp(buf.data(), kSignature, 8) != 0) r.fail("not a PNG file (bad signature)");
+  r.take(8, "signature");
+  PngInfo info;
+  bool have_ihdr = false, have_plte = false, have_idat = false, have_iend = false;
+  int colour_type = -1;
+  for (int index = 0; !have_iend; ++index) {
+    if (r.remaining() == 0) r.fail("truncated: no IEND chunk");
+    const std::size_t at = r.pos();
+    const uint32_t len = r.be32("chunk length");
+    if (len > 0x7FFFFFFFu) r.fail("chunk length " + std::to_string(len) + " at byte " + std::to_string(at) + " exceeds 2^31-1");
+    const char* type = r.take(4, "chunk type");
+    for (int k = 0; k < 4; ++k)
+      if (!std::isalpha(static_cast<unsigned char>(type[k])))
+        r.fail("bad chunk type at byte " + std::to_string(at + 4));
+    const std::string name(type, 4);
+    const auto* data = reinterpret_cast<const uint8_t*>(r.take(len, "chunk " + name + " (declared " + std::to_string(len) + " bytes)"));
+    const uint32_t stored = r.be32("CRC of chunk " + name);
+    const uint32_t actual = crc32(reinterpret_cast<const uint8_t*>(type), 4);
+    if ((crc32(data, len, actual) ^ 0xFFFFFFFFu) != stored) r.fail("CRC mismatch in chunk " + name + " at byte " + std::to_string(at) + " (file damaged)");
+    if (index == 0 && name != "IHDR") r.fail("first chunk is " + name + ", not IHDR");
+    if (name == "IHDR") {
+      if (have_ihdr) r.fail("second IHDR chunk");
+      if (len != 13) r.fail("IHDR has " + std::to_string(len) + " bytes, not 13");
+      have_ihdr = true;
+      auto be = [&](int o) { return uint32_t(data[o]) << 24 | uint32_t(data[o + 1]) << 16 | uint32_t(data[o + 2]) << 8 | data[o + 3]; };
+      const uint32_t w = be(0), h = be(4);
+      const int depth = data[8];
+      colour_type = data[9];
+      if (w == 0 || h == 0 || w > kMaxSide || h > kMaxSide || uint64_t(w) * h > kMaxPixels)
+        r.fail("image size " + std::to_string(w) + "x" + std::to_string(h) + " outside 1.." + std::to_string(kMaxSide) +
+               " per side and " + std::to_string(kMaxPixels) + " pixels");
+      const bool ok_depth = colour_type == 0   ? (depth == 1 || depth == 2 || depth == 4 || depth == 8 || depth == 16)
+                            : colour_type == 3 ? (depth == 1 || depth == 2 || depth == 4 || depth == 8)
+                            : (colour_type == 2 || colour_type == 4 || colour_type == 6) && (depth == 8 || depth == 16);
+      if (!ok_depth) r.fail("invalid bit depth " + std::to_string(depth) + " for colour type " + std::to_string(colour_type));
+      if (data[10] != 0 || data[11] != 0 || data[12] > 1) r.fail("invalid compression, filter or interlace method in IHDR");
+      info.W = int(w), info.H = int(h);
+      info.C = colour_type == 0 ? 1 : colour_type == 2 ? 3 : colour_type == 3 ? 3 : colour_type == 4 ? 2 : 4;
+      info.is16 = depth == 16;
+    } else if (name == "PLTE") {
+      if (have_idat) r.fail("PLTE after IDAT");
+      if (len == 0 || len % 3 != 0 || len > 768) r.fail("invalid PLTE length " + std::to_string(len));
+      have_plte = true;
+    } else if (name == "IDAT") {
+      have_idat = true;
+    } else if (name == "IEND") {
+      if (len != 0) r.fail("IEND chunk with data");
+      have_iend = true;
+    } else if (std::isupper(static_cast<unsigned char>(name[0]))) {
+      r.fail("unknown critical chunk " + name);
+    }
+  }
+  if (!have_idat) r.fail("no image data (IDAT chunk)");
+  if (colour_type == 3 && !have_plte) r.fail("palette image without PLTE chunk");
+  return info;
+}
+
+std::string read_file(const std::string& path) { return read_file_bytes(path, kMaxFileBytes, "png"); }
+
+PngInfo probe(const std::string& path, const std::string& buf) {
+  PngInfo info = validate(path, buf);
+  int w = 0, h = 0, c = 0;
+  if (!stbi_info_from_memory(reinterpret_cast<const stbi_uc*>(buf.data()), int(buf.size()), &w, &h, &c) ||
+      w != info.W || h != info.H)
+    throw png_error(path, "corrupt PNG header (" + stb_reason() + ")");
+  return info;
+}
+
+std::string describe(const PngInfo& i) {
+  return std::to_string(i.is16 ? 16 : 8) + "-bit with " + std::to_string(i.C) + " channel" + (i.C == 1 ? "" : "s");
+}
+
+void write_atomic(const std::string& path, const std::vector<uint8_t>& bytes) {
+  write_file_atomic(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 void put_be32(std::vector<uint8_t>& out, uint32_t v) {
@@ -156,8 +200,12 @@ Image8 read_png8(const std::string& path, int channels) {
   PngInfo info = probe(path, buf);
   if (info.is16) throw png_error(path, "expected an 8-bit PNG, got " + describe(info));
   int w = 0, h = 0, c = 0;
-  stbi_uc* px = stbi_load_from_memory(buf.data(), int(buf.size()), &w, &h, &c, channels);
-  if (!px) throw png_error(path, std::string("corrupt PNG (") + stbi_failure_reason() + ")");
+  stbi_uc* px = stbi_load_from_memory(reinterpret_cast<const stbi_uc*>(buf.data()), int(buf.size()), &w, &h, &c, channels);
+  if (!px) throw png_error(path, "corrupt PNG (" + stb_reason() + ")");
+  if (w != info.W || h != info.H) {
+    stbi_image_free(px);
+    throw png_error(path, "decoded size differs from the header");
+  }
   Image8 img;
   img.H = h, img.W = w, img.C = channels;
   img.px.assign(px, px + std::size_t(w) * h * channels);
@@ -171,8 +219,12 @@ Image16 read_png16(const std::string& path) {
   if (!info.is16 || info.C != 1)
     throw png_error(path, "expected a 16-bit single-channel PNG, got " + describe(info));
   int w = 0, h = 0, c = 0;
-  stbi_us* px = stbi_load_16_from_memory(buf.data(), int(buf.size()), &w, &h, &c, 1);
-  if (!px) throw png_error(path, std::string("corrupt PNG (") + stbi_failure_reason() + ")");
+  stbi_us* px = stbi_load_16_from_memory(reinterpret_cast<const stbi_uc*>(buf.data()), int(buf.size()), &w, &h, &c, 1);
+  if (!px) throw png_error(path, "corrupt PNG (" + stb_reason() + ")");
+  if (w != info.W || h != info.H) {
+    stbi_image_free(px);
+    throw png_error(path, "decoded size differs from the header");
+  }
   Image16 img;
   img.H = h, img.W = w;
   img.px.assign(px, px + std::size_t(w) * h);

@@ -1,15 +1,13 @@
 #include "model/checkpoint.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <array>
 #include <bit>
-#include <cstdio>
+#include <cmath>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <stdexcept>
+
+#include "engine/file_reader.h"
+#include "engine/file_writer.h"
 
 namespace mondi::model {
 
@@ -18,6 +16,9 @@ namespace {
 constexpr char kMagic[8] = {'M', 'O', 'N', 'D', 'I', 'C', 'K', 'P'};
 constexpr char kTrailer[8] = {'M', 'O', 'N', 'D', 'I', 'E', 'N', 'D'};
 constexpr uint32_t kVersion = 1;
+constexpr uint64_t kMaxFileBytes = uint64_t(16) << 30;  // largest checkpoint the reader accepts
+constexpr uint32_t kMaxString = 1u << 24;                // longest name or metadata value
+constexpr uint32_t kMaxEntries = 1u << 20;               // most metadata entries or tensors
 
 // CRC-32 (IEEE, reflected polynomial 0xEDB88320) with slicing-by-8 tables: T[0] is the classic
 // byte table, T[j][i] = (T[j-1][i] >> 8) ^ T[0][T[j-1][i] & 0xFF] advances a byte by j more zero bytes,
@@ -45,32 +46,6 @@ struct Writer {
   void str(const std::string& s) {
     pod(uint32_t(s.size()));
     bytes(s.data(), s.size());
-  }
-};
-
-struct Reader {
-  const std::string& buf;
-  const std::string& path;
-  std::size_t pos = 0;
-  void need(std::size_t n, const std::string& what) {
-    if (pos + n > buf.size())
-      throw std::runtime_error("checkpoint " + path + ": truncated while reading " + what + " (file has " +
-                               std::to_string(buf.size()) + " bytes)");
-  }
-  template <class T> T pod(const std::string& what) {
-    need(sizeof(T), what);
-    T v;
-    std::memcpy(&v, buf.data() + pos, sizeof v);
-    pos += sizeof v;
-    return v;
-  }
-  std::string str(const std::string& what) {
-    uint32_t n = pod<uint32_t>(what);
-    if (n > (1u << 24)) throw std::runtime_error("checkpoint " + path + ": corrupt length while reading " + what);
-    need(n, what);
-    std::string s = buf.substr(pos, n);
-    pos += n;
-    return s;
   }
 };
 
@@ -143,79 +118,54 @@ void save_checkpoint(const std::string& path, const Checkpoint& ckpt) {
   w.bytes(kTrailer, 8);
   w.pod(total_crc);
 
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  if (target.has_parent_path()) fs::create_directories(target.parent_path());
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw std::runtime_error("checkpoint " + path + ": cannot create " + tmp);
-  std::size_t off = 0;
-  while (off < w.buf.size()) {
-    ssize_t k = ::write(fd, w.buf.data() + off, w.buf.size() - off);
-    if (k <= 0) {
-      ::close(fd);
-      std::remove(tmp.c_str());
-      throw std::runtime_error("checkpoint " + path + ": write failed (disk full?)");
-    }
-    off += std::size_t(k);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("checkpoint " + path + ": fsync/close failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("checkpoint " + path + ": rename failed: " + ec.message());
-  }
+  write_file_atomic(path, w.buf, {.durable = true, .make_parents = true});
 }
 
 Checkpoint load_checkpoint(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("checkpoint " + path + ": cannot open file");
-  std::string buf((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  Reader r{buf, path};
-  r.need(8, "magic");
-  if (std::memcmp(buf.data(), kMagic, 8) != 0) throw std::runtime_error("checkpoint " + path + ": not a mondi checkpoint (bad magic)");
-  r.pos = 8;
-  const uint32_t version = r.pod<uint32_t>("version");
-  if (version != kVersion)
-    throw std::runtime_error("checkpoint " + path + ": unsupported version " + std::to_string(version));
+  const std::string buf = read_file_bytes(path, kMaxFileBytes, "checkpoint");
+  ByteReader r(buf, "checkpoint " + path);
+  if (std::memcmp(r.take(8, "magic"), kMagic, 8) != 0) r.fail("not a mondi checkpoint (bad magic)");
+  const uint32_t version = r.le<uint32_t>("version");
+  if (version != kVersion) r.fail("unsupported version " + std::to_string(version));
+  auto str = [&](const std::string& what) {
+    const uint32_t n = r.le<uint32_t>(what);
+    if (n > kMaxString) r.fail("corrupt length " + std::to_string(n) + " while reading " + what);
+    return std::string(r.take(n, what), n);
+  };
   Checkpoint c;
-  const uint32_t n_meta = r.pod<uint32_t>("metadata count");
+  const uint32_t n_meta = r.le<uint32_t>("metadata count");
+  if (n_meta > kMaxEntries) r.fail("corrupt metadata count " + std::to_string(n_meta));
   for (uint32_t i = 0; i < n_meta; ++i) {
-    std::string k = r.str("metadata key");
-    c.meta[k] = r.str("metadata value of '" + k + "'");
+    std::string k = str("metadata key");
+    c.meta[k] = str("metadata value of '" + k + "'");
   }
-  const uint32_t n_t = r.pod<uint32_t>("tensor count");
+  const uint32_t n_t = r.le<uint32_t>("tensor count");
+  if (n_t > kMaxEntries) r.fail("corrupt tensor count " + std::to_string(n_t));
   for (uint32_t i = 0; i < n_t; ++i) {
-    std::string name = r.str("tensor name");
-    const uint8_t dt = r.pod<uint8_t>("dtype of " + name);
-    const uint8_t rank = r.pod<uint8_t>("rank of " + name);
-    if (dt > 1 || rank > 8) throw std::runtime_error("checkpoint " + path + ": corrupt header of tensor '" + name + "'");
+    std::string name = str("tensor name");
+    const uint8_t dt = r.le<uint8_t>("dtype of " + name);
+    const uint8_t rank = r.le<uint8_t>("rank of " + name);
+    if (dt > 1 || rank > 8) r.fail("corrupt header of tensor '" + name + "'");
     Shape s;
-    for (int k = 0; k < rank; ++k) s.push_back(r.pod<int64_t>("shape of " + name));
-    const uint64_t nbytes = r.pod<uint64_t>("size of " + name);
-    const uint32_t crc = r.pod<uint32_t>("checksum of " + name);
+    for (int k = 0; k < rank; ++k) s.push_back(r.le<int64_t>("shape of " + name));
+    const uint64_t nbytes = r.le<uint64_t>("size of " + name);
+    const uint32_t crc = r.le<uint32_t>("checksum of " + name);
     const DType dtype = dt == 0 ? DType::F32 : DType::F64;
-    for (int64_t d : s)
-      if (d < 0) throw std::runtime_error("checkpoint " + path + ": corrupt shape of tensor '" + name + "'");
-    if (uint64_t(shape_numel(s)) * dtype_size(dtype) != nbytes)
-      throw std::runtime_error("checkpoint " + path + ": size of tensor '" + name + "' does not match its shape");
-    r.need(nbytes, "data of " + name);
-    if (crc32(buf.data() + r.pos, nbytes) != crc)
-      throw std::runtime_error("checkpoint " + path + ": CRC mismatch in tensor '" + name + "' (file corrupted)");
+    const uint64_t numel = checked_numel(s, r.remaining() / dtype_size(dtype), r.path(), "shape of tensor '" + name + "'");
+    if (numel * dtype_size(dtype) != nbytes) r.fail("size of tensor '" + name + "' does not match its shape");
+    const char* data = r.take(nbytes, "data of " + name);
+    if (crc32(data, nbytes) != crc) r.fail("CRC mismatch in tensor '" + name + "' (file corrupted)");
     Tensor t = Tensor::empty(s, dtype);
-    std::memcpy(t.raw(), buf.data() + r.pos, nbytes);
-    r.pos += nbytes;
+    std::memcpy(t.raw(), data, nbytes);
     c.tensors.emplace_back(name, t);
   }
-  const std::size_t body = r.pos;
+  const std::size_t body = r.pos();
   r.need(12, "trailer");
-  if (std::memcmp(buf.data() + body, kTrailer, 8) != 0 ||
-      [&] { uint32_t v; std::memcpy(&v, buf.data() + body + 8, 4); return v; }() != crc32(buf.data(), body))
-    throw std::runtime_error("checkpoint " + path + ": bad trailer (file corrupted or truncated)");
+  uint32_t stored_crc;
+  std::memcpy(&stored_crc, buf.data() + body + 8, 4);
+  if (std::memcmp(buf.data() + body, kTrailer, 8) != 0 || stored_crc != crc32(buf.data(), body))
+    r.fail("bad trailer (file corrupted or truncated)");
+  if (r.remaining() != 12) r.fail("unexpected bytes after the trailer");
   return c;
 }
 
@@ -231,6 +181,11 @@ void load_params(const Checkpoint& ckpt, const std::string& prefix, ParamStore& 
     if (t.shape() != p.shape)
       throw std::runtime_error("checkpoint " + source + ": tensor '" + name + "' has shape " + shape_str(t.shape()) +
                                ", the model expects " + shape_str(p.shape));
+    const std::vector<double> v = t.to_vector();
+    for (std::size_t k = 0; k < v.size(); ++k)
+      if (!std::isfinite(v[k]))
+        throw std::runtime_error("checkpoint " + source + ": tensor '" + name + "' holds a non-finite value (" +
+                                 std::to_string(v[k]) + " at element " + std::to_string(k) + ")");
     p.var.impl()->value.copy_from(t);
   }
 }

@@ -9,7 +9,6 @@
 //   u32 n_tensors, n_tensors × { u32 len, name, u8 dtype (0 f32, 1 f64), u8 rank, i64 dims[rank],
 //                                u64 n_bytes, u32 crc32(data), data }
 //   "MONDIEND" u32 crc32(every byte before this trailer)
-// (Written by the lead for the trainer; the models helper may extend it — keep files readable.)
 #include <cstdint>
 #include <map>
 #include <string>

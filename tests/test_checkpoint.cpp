@@ -167,7 +167,7 @@ TEST_CASE("corrupted and truncated files fail with errors naming the file and th
     const std::string q = tmp_path("junk.mondi");
     write_all(q, "hello world, definitely not a checkpoint");
     CHECK(error_of([&] { load_checkpoint(q); }).find("magic") != std::string::npos);
-    CHECK(error_of([&] { load_checkpoint(tmp_path("does-not-exist.mondi")); }).find("cannot open") != std::string::npos);
+    CHECK(error_of([&] { load_checkpoint(tmp_path("does-not-exist.mondi")); }).find("file not found") != std::string::npos);
   }
   SUBCASE("wrong shape and missing tensor") {
     DepthNetConfig other = small_config();

@@ -160,7 +160,7 @@ TEST_CASE("missing, corrupt, truncated and wrong-depth files give errors naming 
   spit(trunc, std::vector<uint8_t>(bytes.begin(), bytes.begin() + std::ptrdiff_t(bytes.size() / 2)));
   e = error_of([&] { read_png16(trunc); });
   CHECK(e.find(trunc) != std::string::npos);
-  CHECK(e.find("corrupt") != std::string::npos);
+  CHECK(e.find("truncated") != std::string::npos);
 
   auto flipped = (dir / "flipped.png").string();
   auto bad = bytes;

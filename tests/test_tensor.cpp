@@ -62,6 +62,6 @@ TEST_CASE("npy round trip and clear errors") {
   Tensor u = load_npy((dir / "a.npy").string());
   CHECK(u.shape() == Shape{2, 3});
   CHECK(u.at({1, 2}) == 6.5);
-  CHECK_THROWS_WITH_AS(load_npy((dir / "missing.npy").string()), doctest::Contains("missing.npy: cannot open"),
+  CHECK_THROWS_WITH_AS(load_npy((dir / "missing.npy").string()), doctest::Contains("missing.npy: file not found"),
                        std::runtime_error);
 }

@@ -9,6 +9,8 @@
 #include <unistd.h>
 #include <vector>
 
+#include "engine/file_reader.h"
+#include "engine/file_writer.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 
@@ -34,37 +36,11 @@ Image8 to_image8(const Tensor& t) {
   return img;
 }
 
-std::vector<double> read_numbers(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw std::runtime_error(path + ": " + (fs::exists(path) ? "cannot open file" : "file not found"));
-  std::vector<double> v;
-  std::string tok;
-  while (f >> tok) {
-    std::size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(tok, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != tok.size()) throw std::runtime_error(path + ": not a number: '" + tok + "'");
-    v.push_back(x);
-  }
-  return v;
+std::vector<double> read_numbers(const std::string& path, std::size_t max_count) {
+  return read_number_file(path, max_count);
 }
 
-void write_text_atomic(const std::string& path, const std::string& text) {
-  std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw std::runtime_error(path + ": cannot open for writing");
-    f << text;
-    if (!f) throw std::runtime_error(path + ": write failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": cannot rename temporary file: " + ec.message());
-}
+void write_text_atomic(const std::string& path, const std::string& text) { write_file_atomic(path, text); }
 
 std::string fmt(double x) {
   char buf[40];
@@ -172,7 +148,7 @@ Mat3 read_intrinsics(const std::string& path) {
     Tensor t = load_npy(path, DType::F64);
     v = t.to_vector();
   } else {
-    v = read_numbers(path);
+    v = read_numbers(path, 9);
   }
   if (v.size() != 9)
     throw std::runtime_error(path + ": intrinsics must hold 9 numbers (3x3), found " + std::to_string(v.size()));
@@ -184,6 +160,12 @@ Mat3 read_intrinsics(const std::string& path) {
   if (!(K[0] > 0) || !(K[4] > 0))
     throw std::runtime_error(path + ": intrinsics have a non-positive focal length (fx=" + fmt(K[0]) +
                              ", fy=" + fmt(K[4]) + ")");
+  // A pinhole K is upper triangular with K[2][2] = 1, so det K = fx·fy > 0: anything else is singular
+  // or not an intrinsics matrix.
+  if (K[3] != 0 || K[6] != 0 || K[7] != 0 || K[8] != 1)
+    throw std::runtime_error(path + ": intrinsics must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] (found rows 2-3: " +
+                             fmt(K[3]) + " " + fmt(K[4]) + " " + fmt(K[5]) + " / " + fmt(K[6]) + " " + fmt(K[7]) + " " +
+                             fmt(K[8]) + ")");
   return K;
 }
 
@@ -211,7 +193,7 @@ void write_focal_baseline(const std::string& path, const std::array<double, 2>& 
 }
 
 RelativePoses read_pose_file(const std::string& path) {
-  std::vector<double> v = read_numbers(path);
+  std::vector<double> v = read_numbers(path, 32);
   if (v.size() != 32)
     throw std::runtime_error(path + ": pose file must hold two 4x4 matrices (32 numbers), found " +
                              std::to_string(v.size()));
