@@ -23,15 +23,24 @@ static void write_text(const fs::path& p, const std::string& s) {
 
 static bool same(const Tensor& a, const Tensor& b) { return a.shape() == b.shape() && a.to_vector() == b.to_vector(); }
 
-TEST_CASE("path lists: one path per line, stop at the first empty line, resolve against the root") {
+TEST_CASE("path lists: one path per line, '#' comments, no blank line inside, resolve against the root") {
   auto dir = temp_folder("pathlist");
-  write_text(dir / "list.txt", "a/b.png\r\n/abs/c.png\n  d.png \n\nafter_blank.png\n");
+  write_text(dir / "list.txt", "# comment\na/b.png\r\n/abs/c.png\n  d.png \t\n\n \n");
   PathList l = read_path_list((dir / "list.txt").string(), "/root");
   REQUIRE(l.size() == 3);
   CHECK(l.paths[0] == "/root/a/b.png");
   CHECK(l.paths[1] == "/abs/c.png");
   CHECK(l.paths[2] == "/root/d.png");
-  CHECK(l.where(2) == (dir / "list.txt").string() + ":3");
+  CHECK(l.where(2) == (dir / "list.txt").string() + ":4");
+
+  // A blank line with entries after it used to end the list silently (the reference's rule).
+  write_text(dir / "gap.txt", "a.png\nb.png\n\nc.png\nd.png\n");
+  std::string gap = error_of([&] { read_path_list((dir / "gap.txt").string()); });
+  CHECK(gap.find("gap.txt:3: blank line inside the list") != std::string::npos);
+  write_text(dir / "nul.txt", std::string("a.png\n\0b.png\n", 13));
+  CHECK(error_of([&] { read_path_list((dir / "nul.txt").string()); }).find("binary data") != std::string::npos);
+  CHECK_THROWS(write_path_list((dir / "bad.txt").string(), {"#x.png"}));
+  CHECK_THROWS(write_path_list((dir / "bad.txt").string(), {" x.png"}));
   PathList rel = read_path_list((dir / "list.txt").string());
   CHECK(rel.paths[0] == "a/b.png");
 
@@ -41,14 +50,14 @@ TEST_CASE("path lists: one path per line, stop at the first empty line, resolve 
   std::string e = error_of([&] { read_path_list((dir / "missing.txt").string()); });
   CHECK(e.find("missing.txt") != std::string::npos);
   CHECK(e.find("not found") != std::string::npos);
-  write_text(dir / "empty.txt", "\nfoo\n");
+  write_text(dir / "empty.txt", "# only a comment\n\n");
   e = error_of([&] { read_path_list((dir / "empty.txt").string()); });
   CHECK(e.find("empty.txt: no entries") != std::string::npos);
 
   PathList two = read_path_list((dir / "out.txt").string());
   e = error_of([&] { check_aligned(l, two); });
   CHECK(e.find("out.txt has 2 entries") != std::string::npos);
-  CHECK(e.find("list.txt:3") != std::string::npos);
+  CHECK(e.find("list.txt:4") != std::string::npos);
   fs::remove_all(dir);
 }
 

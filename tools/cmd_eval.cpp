@@ -70,23 +70,23 @@ int run(const std::vector<std::string>& args) {
   f.add_string("--sparse_depth_path", "with --checkpoint: list of sparse depth PNGs", &sparse_list, "");
   f.add_string("--intrinsics_path", "with --checkpoint: list of K files", &K_list, "");
   f.add_strings("--teacher_paths", "teacher output lists for the congruence report", &teacher_lists, {});
-  f.add_double("--congruence_tolerance", "relative error under which a pixel counts as right", &tol, 0.05);
+  f.add_double("--congruence_tolerance", "relative error under which a pixel counts as right", &tol, 0.05, mondi::cli::above(0, 1000));
   f.add_string("--congruence_csv", "per-image congruence CSV", &cong_csv, "");
   f.add_string("--selection_stats", "selection_stats.csv of a training run: print the table", &sel_stats, "");
   f.add_string("--selection_histogram", "with --selection_stats: write the stacked-bar PNG here", &sel_png, "");
   f.add_string("--append_markdown", "append one markdown table row per evaluated list/model to this file", &md_file, "");
   f.add_string("--label", "row label for --append_markdown (default: the list or checkpoint name)", &label, "");
   f.add_string("--range", "void = (0.2, 5.0) m, kitti = (0, 100) m, or MIN,MAX in metres", &range_s, "void");
-  f.add_double("--min_evaluate_depth", "overrides the lower bound of --range (metres, strict)", &min_d, -1);
-  f.add_double("--max_evaluate_depth", "overrides the upper bound of --range (metres, strict)", &max_d, -1);
+  f.add_double("--min_evaluate_depth", "overrides the lower bound of --range (metres, strict)", &min_d, -1, mondi::cli::between(0, 1e4).or_value(-1));
+  f.add_double("--max_evaluate_depth", "overrides the upper bound of --range (metres, strict)", &max_d, -1, mondi::cli::above(0, 1e4).or_value(-1));
   f.add_double("--ground_truth_scale", "PNG value per metre of the ground truth (256; 1000 for mm, 5000 TUM)", &gt_scale,
-               256);
-  f.add_double("--prediction_scale", "PNG value per metre of the predictions", &pred_scale, 256);
+               256, mondi::cli::above(0, 1e7));
+  f.add_double("--prediction_scale", "PNG value per metre of the predictions", &pred_scale, 256, mondi::cli::above(0, 1e7));
   f.add_string("--output_csv", "per-image metrics CSV (one row per prediction list and image)", &csv, "");
   f.add_string("--error_map_path",
                "folder for colour-mapped |pred - gt| PNGs, one subfolder per list or checkpoint (black = not evaluated)",
                &err_dir, "");
-  f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &err_max, 0.5);
+  f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &err_max, 0.5, mondi::cli::above(0, 1e4));
   f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
   if (!f.parse(args)) return f.exit_code();
   if (!sel_stats.empty()) {

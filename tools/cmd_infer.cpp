@@ -5,17 +5,19 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
 #include "engine/colormap.h"
+#include "engine/file_writer.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "model/depth_net_io.h"
 #include "model/synthetic_weights.h"
 #include "tools/command.h"
 #include "train/data/formats.h"
+#include "train/data/path_list.h"
 #include "tools/flags.h"
 
 namespace {
@@ -23,16 +25,32 @@ namespace {
 using namespace mondi;
 namespace fs = std::filesystem;
 
-std::vector<std::string> read_list(const std::string& path, const char* flag) {
-  std::ifstream f(path);
-  if (!f) throw std::invalid_argument(std::string(flag) + ": cannot open list file " + path);
-  std::vector<std::string> out;
-  std::string line;
-  while (std::getline(f, line)) {
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-    if (!line.empty()) out.push_back(line);
+std::vector<std::string> read_list(const std::string& path) { return data::read_path_list(path).paths; }
+
+// Output stem of every input image: the image's path below the deepest folder that holds all inputs,
+// without its extension, so inputs that share a file name in different folders (VOID's
+// <sequence>/image/<n>.png) never write to the same output.
+std::vector<fs::path> output_stems(const std::vector<std::string>& images) {
+  std::vector<fs::path> abs;
+  for (const auto& p : images) abs.push_back(fs::absolute(p).lexically_normal());
+  auto is_under = [](const fs::path& p, const fs::path& dir) {
+    auto a = p.begin();
+    for (auto b = dir.begin(); b != dir.end(); ++b, ++a)
+      if (a == p.end() || *a != *b) return false;
+    return true;
+  };
+  fs::path common = abs[0].parent_path();
+  for (const auto& p : abs)
+    while (!is_under(p, common)) common = common.parent_path();
+  std::vector<fs::path> out;
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < abs.size(); ++i) {
+    fs::path rel = abs[i].lexically_relative(common);
+    rel.replace_extension();
+    if (!seen.insert(rel.string()).second)
+      throw std::invalid_argument("--image: " + images[i] + " is listed twice (its outputs would overwrite each other)");
+    out.push_back(rel);
   }
-  if (out.empty()) throw std::invalid_argument(std::string(flag) + ": list file " + path + " is empty");
   return out;
 }
 
@@ -56,10 +74,8 @@ void write_ply(const std::string& path, const Tensor& depth_hw, const Tensor& rg
   const float* c = rgb_hw3.data<float>();
   int64_t n = 0;
   for (int64_t i = 0; i < H * W; ++i) n += d[i] > 0;
-  const std::string tmp = path + ".tmp";
+  std::ostringstream f;
   {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error("--ply: cannot write " + path);
     f << "ply\nformat binary_little_endian 1.0\nelement vertex " << n
       << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
          "property uchar blue\nend_header\n";
@@ -74,15 +90,17 @@ void write_ply(const std::string& path, const Tensor& depth_hw, const Tensor& rg
         f.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
         f.write(reinterpret_cast<const char*>(rgb), sizeof rgb);
       }
-    if (!f) throw std::runtime_error("--ply: write failed for " + path);
   }
-  fs::rename(tmp, path);
+  write_file_atomic(path, f.str());
 }
 
 int run(const std::vector<std::string>& args) {
   cli::Flags f("mondi infer",
                "Dense depth from image + sparse depth + intrinsics. Writes <out>/<stem>_depth.png (uint16, m*256),\n"
-               "<stem>_depth_color.png (turbo, near = red) and optionally <stem>.ply (coloured point cloud).");
+               "<stem>_depth_color.png (turbo, near = red) and optionally <stem>.ply (coloured point cloud).\n"
+               "<stem> is the image's path below the deepest folder holding every input image, without its\n"
+               "extension (one image: its file name), so same-named images in different folders never collide.\n"
+               "Lists: one path per line, '#' comments, no blank lines between entries.");
   std::vector<std::string> images, sparses, intrinsics;
   std::string image_list, sparse_list, intrinsics_list, checkpoint, output_dir, model, dataset;
   bool ply = false, synthetic = false, write_npy = false;
@@ -98,15 +116,15 @@ int run(const std::vector<std::string>& args) {
   f.add_bool("--ply", "also write a coloured point cloud per image", &ply, false);
   f.add_bool("--save_npy", "also write <stem>_depth.npy (float32 metres, unquantised)", &write_npy, false);
   f.add_doubles("--color_range", "depth range lo hi (m) of the colour map (default: range of each prediction)",
-                &color_range, {});
+                &color_range, {}, mondi::cli::between(0, 1e4));
   f.add_bool("--synthetic_weights", "no checkpoint: use the deterministic synthetic weights (testing only)", &synthetic, false);
   f.add_string("--model", "with --synthetic_weights: student | kbnet", &model, "student");
   f.add_string("--dataset", "with --synthetic_weights: void | kitti", &dataset, "void");
   if (!f.parse(args)) return f.exit_code();
 
-  if (!image_list.empty()) images = read_list(image_list, "--image_list");
-  if (!sparse_list.empty()) sparses = read_list(sparse_list, "--sparse_depth_list");
-  if (!intrinsics_list.empty()) intrinsics = read_list(intrinsics_list, "--intrinsics_list");
+  if (!image_list.empty()) images = read_list(image_list);
+  if (!sparse_list.empty()) sparses = read_list(sparse_list);
+  if (!intrinsics_list.empty()) intrinsics = read_list(intrinsics_list);
   if (images.empty()) throw std::invalid_argument("--image or --image_list is required");
   if (sparses.size() != images.size())
     throw std::invalid_argument("--sparse_depth: " + std::to_string(sparses.size()) + " files for " +
@@ -129,7 +147,9 @@ int run(const std::vector<std::string>& args) {
   } else {
     throw std::invalid_argument("--checkpoint is required (or --synthetic_weights for testing)");
   }
+  const std::vector<fs::path> stems = output_stems(images);
   fs::create_directories(output_dir);
+  remove_stale_temps(output_dir);
   std::printf("model %s (%lld parameters), %zu image(s)\n", net->config().name.c_str(),
               (long long)net->params().trainable_numel(), images.size());
 
@@ -156,7 +176,9 @@ int run(const std::vector<std::string>& args) {
     }
     double lo = 1e300, hi = -1e300;
     for (int64_t j = 0; j < H * W; ++j) lo = std::min(lo, double(depth.data<float>()[j])), hi = std::max(hi, double(depth.data<float>()[j]));
-    const std::string stem = (fs::path(output_dir) / fs::path(images[i]).stem()).string();
+    const fs::path stem_path = fs::path(output_dir) / stems[i];
+    fs::create_directories(stem_path.parent_path());
+    const std::string stem = stem_path.string();
     write_depth_png(stem + "_depth.png", depth);
     if (write_npy) mondi::save_npy(stem + "_depth.npy", depth);
     const double clo = color_range.empty() ? lo : color_range[0], chi = color_range.empty() ? std::max(hi, lo + 1e-6) : color_range[1];

@@ -30,14 +30,14 @@ int run(const std::vector<std::string>& args) {
   f.add_string("--image_path", "list of RGB images", &image_list, "", true);
   f.add_string("--depth_path", "list of dense depth PNGs (16-bit)", &depth_list, "", true);
   f.add_double("--depth_scale", "PNG value per metre of the dense depth (1000: mm, 5000: TUM, 256: reference)",
-               &scale, 1000);
+               &scale, 1000, mondi::cli::above(0, 1e7));
   f.add_string("--pattern", "corners (VIO, ~VOID) | lidar (scan lines) | uniform", &pattern, "corners");
-  f.add_int("--n_points", "points per frame (corners, uniform)", &n_points, 1500);
-  f.add_int("--min_distance", "minimum distance between corners, px", &min_dist, 5);
-  f.add_int("--lines", "scan lines (lidar)", &lines, 64);
-  f.add_double("--top_fraction", "first scanned row as a fraction of the height (lidar)", &top, 0.33);
-  f.add_double("--keep", "probability a pixel of a scan line has a point (lidar)", &keep, 0.7);
-  f.add_int("--seed", "random seed (lidar, uniform)", &seed, 0);
+  f.add_int("--n_points", "points per frame (corners, uniform)", &n_points, 1500, mondi::cli::between(1, 1e7));
+  f.add_int("--min_distance", "minimum distance between corners, px", &min_dist, 5, mondi::cli::between(0, 1e4));
+  f.add_int("--lines", "scan lines (lidar)", &lines, 64, mondi::cli::between(1, 1e4));
+  f.add_double("--top_fraction", "first scanned row as a fraction of the height (lidar)", &top, 0.33, mondi::cli::between(0, 0.999));
+  f.add_double("--keep", "probability a pixel of a scan line has a point (lidar)", &keep, 0.7, mondi::cli::above(0, 1));
+  f.add_int("--seed", "random seed (lidar, uniform)", &seed, 0, mondi::cli::between(0, mondi::cli::kIntMax));
   f.add_string("--output_path", "output folder", &out_dir, "", true);
   f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
   if (!f.parse(args)) return f.exit_code();

@@ -13,6 +13,9 @@ using namespace mondi;
 
 namespace {
 
+// More OpenMP threads than any one machine has cores gains nothing and can exhaust the runtime.
+constexpr int kMaxThreads = 1024;
+
 const char* kDescription =
     "Trains the Monitored Distillation student (or KBNet) from a blind ensemble of teachers.\n"
     "\n"
@@ -63,26 +66,26 @@ int run(const std::vector<std::string>& args) {
   int n_batch, n_height, n_width;
   f.add_string("--dataset", "void or kitti: sets pool sizes, depth range, crop, removal range, eval caps, alpha", &dataset, "void");
   f.add_string("--model", "student (5.3 M) or kbnet (6.96 M)", &model_name, "student");
-  f.add_int("--n_batch", "samples per batch", &n_batch, 8);
-  f.add_int("--n_height", "training crop height (0 = dataset default: VOID 448, KITTI 320)", &n_height, 0);
-  f.add_int("--n_width", "training crop width (0 = dataset default: VOID 576, KITTI 768)", &n_width, 0);
+  f.add_int("--n_batch", "samples per batch", &n_batch, 8, mondi::cli::between(1, 4096));
+  f.add_int("--n_height", "training crop height (0 = dataset default: VOID 448, KITTI 320)", &n_height, 0, mondi::cli::between(32, 16384).or_value(0));
+  f.add_int("--n_width", "training crop width (0 = dataset default: VOID 576, KITTI 768)", &n_width, 0, mondi::cli::between(32, 16384).or_value(0));
 
   std::vector<int> min_pools, max_pools, filt_img, filt_dep, n_convs, res_bp, res_ds, filt_dec;
   double min_pred, max_pred;
   std::string init, act;
   bool intr_bug;
-  f.add_ints("--min_pool_sizes_sparse_to_dense_pool", "min-pool sizes (default: dataset's)", &min_pools, {});
-  f.add_ints("--max_pool_sizes_sparse_to_dense_pool", "max-pool sizes (default: dataset's)", &max_pools, {});
-  f.add_ints("--n_filters_encoder_image", "image filters per encoder level", &filt_img, {});
-  f.add_ints("--n_filters_encoder_depth", "depth filters per encoder level", &filt_dep, {});
-  f.add_ints("--n_convolutions_encoder", "convolutions per encoder level", &n_convs, {});
+  f.add_ints("--min_pool_sizes_sparse_to_dense_pool", "min-pool sizes (default: dataset's)", &min_pools, {}, mondi::cli::between(1, 1025));
+  f.add_ints("--max_pool_sizes_sparse_to_dense_pool", "max-pool sizes (default: dataset's)", &max_pools, {}, mondi::cli::between(1, 1025));
+  f.add_ints("--n_filters_encoder_image", "image filters per encoder level", &filt_img, {}, mondi::cli::between(1, 4096));
+  f.add_ints("--n_filters_encoder_depth", "depth filters per encoder level", &filt_dep, {}, mondi::cli::between(1, 4096));
+  f.add_ints("--n_convolutions_encoder", "convolutions per encoder level", &n_convs, {}, mondi::cli::between(1, 64));
   f.add_ints("--resolutions_backprojection", "0-based levels with calibrated backprojection (reference: 0 1 2 3)",
-             &res_bp, {});
+             &res_bp, {}, mondi::cli::between(0, 16));
   f.add_ints("--resolutions_depthwise_separable_encoder", "1-based levels with depthwise-separable convs (reference: 4 5)",
-             &res_ds, {});
-  f.add_ints("--n_filters_decoder", "decoder filters", &filt_dec, {});
-  f.add_double("--min_predict_depth", "m of depth = m/(sigmoid(o)+m/M) (0 = dataset default)", &min_pred, 0);
-  f.add_double("--max_predict_depth", "M (0 = dataset default)", &max_pred, 0);
+             &res_ds, {}, mondi::cli::between(1, 16));
+  f.add_ints("--n_filters_decoder", "decoder filters", &filt_dec, {}, mondi::cli::between(1, 4096));
+  f.add_double("--min_predict_depth", "m of depth = m/(sigmoid(o)+m/M) (0 = dataset default)", &min_pred, 0, mondi::cli::above(0, 1e4).or_value(0));
+  f.add_double("--max_predict_depth", "M (0 = dataset default)", &max_pred, 0, mondi::cli::above(0, 1e4).or_value(0));
   f.add_string("--weight_initializer", "xavier_normal or kaiming_normal", &init, "xavier_normal");
   f.add_string("--activation_func", "leaky_relu or relu", &act, "leaky_relu");
   f.add_bool("--reference_intrinsics_bug", "reproduce the reference's half-resolution K at KB levels 2/3", &intr_bug, false);
@@ -93,22 +96,22 @@ int run(const std::vector<std::string>& args) {
   std::vector<int> sched_depth, sched_pose, aug_sched;
   f.add_strings("--supervision_types", "monocular and/or stereo", &supervision, {"monocular"});
   f.add_bool("--use_given_pose", "use the true relative poses (--train_pose0_path) instead of PoseNet", &given_pose, false);
-  f.add_doubles("--learning_rates_depth", "piecewise learning rates of the depth net", &lr_depth, {5e-4, 2e-4, 5e-5});
-  f.add_ints("--learning_schedule_depth", "1-based epochs after which the next rate starts", &sched_depth, {15, 20, 50});
-  f.add_doubles("--learning_rates_pose", "pose net rates (default: the depth net's)", &lr_pose, {});
-  f.add_ints("--learning_schedule_pose", "pose net schedule (default: the depth net's)", &sched_pose, {});
-  f.add_doubles("--augmentation_probabilities", "augmentation gate probabilities", &aug_probs, {1.0});
-  f.add_ints("--augmentation_schedule", "epochs for the probabilities (-1 = never switch)", &aug_sched, {-1});
+  f.add_doubles("--learning_rates_depth", "piecewise learning rates of the depth net", &lr_depth, {5e-4, 2e-4, 5e-5}, mondi::cli::above(0, 1));
+  f.add_ints("--learning_schedule_depth", "1-based epochs after which the next rate starts", &sched_depth, {15, 20, 50}, mondi::cli::between(1, 1e6));
+  f.add_doubles("--learning_rates_pose", "pose net rates (default: the depth net's)", &lr_pose, {}, mondi::cli::above(0, 1));
+  f.add_ints("--learning_schedule_pose", "pose net schedule (default: the depth net's)", &sched_pose, {}, mondi::cli::between(1, 1e6));
+  f.add_doubles("--augmentation_probabilities", "augmentation gate probabilities", &aug_probs, {1.0}, mondi::cli::between(0, 1));
+  f.add_ints("--augmentation_schedule", "epochs for the probabilities (-1 = never switch)", &aug_sched, {-1}, mondi::cli::between(1, 1e6).or_value(-1));
 
   bool swap, stale, no_aug, mirror_cx;
   std::vector<double> remove_pts, bright, contrast, satur;
   f.add_bool("--augmentation_random_swap", "KITTI left/right swap with horizontal flip", &swap, false);
   f.add_bool("--mirror_cx_on_swap", "mirror cx on the swap flip (the reference does not)", &mirror_cx, false);
   f.add_doubles("--augmentation_random_remove_points", "removal fraction range (default: dataset's; -1 disables)",
-                &remove_pts, {});
-  f.add_doubles("--augmentation_random_brightness", "brightness range (-1 disables)", &bright, {0.8, 1.2});
-  f.add_doubles("--augmentation_random_contrast", "contrast range (-1 disables)", &contrast, {0.8, 1.2});
-  f.add_doubles("--augmentation_random_saturation", "saturation range (-1 disables)", &satur, {0.8, 1.2});
+                &remove_pts, {}, mondi::cli::between(0, 1).or_value(-1));
+  f.add_doubles("--augmentation_random_brightness", "brightness range (-1 disables)", &bright, {0.8, 1.2}, mondi::cli::above(0, 10).or_value(-1));
+  f.add_doubles("--augmentation_random_contrast", "contrast range (-1 disables)", &contrast, {0.8, 1.2}, mondi::cli::above(0, 10).or_value(-1));
+  f.add_doubles("--augmentation_random_saturation", "saturation range (-1 disables)", &satur, {0.8, 1.2}, mondi::cli::between(0, 10).or_value(-1));
   f.add_bool("--stale_validity", "keep the pre-removal validity map (reference behaviour)", &stale, false);
   f.add_bool("--no_augmentation", "disable every augmentation except the crop", &no_aug, false);
 
@@ -116,24 +119,24 @@ int run(const std::vector<std::string>& args) {
   int dil_k, epoch_pose, single_teacher;
   std::string loss_func, method, combine, residual, deviation, norm;
   bool paper;
-  f.add_double("--w_stereo", "weight of stereo reconstruction terms", &w_stereo, 1.0);
-  f.add_double("--w_monocular", "weight of temporal reconstruction terms", &w_mono, 1.0);
-  f.add_double("--w_color", "w_co, colour consistency", &w_color, 0.15);
-  f.add_double("--w_structure", "w_st, structural consistency", &w_struct, 0.85);
-  f.add_double("--w_sparse_depth", "w_sz, sparse depth consistency", &w_sparse, 0.0);
-  f.add_double("--w_ensemble_depth", "w_md, distillation", &w_md, 1.0);
-  f.add_double("--w_ensemble_temperature", "lambda of the monitor Q = exp(-lambda E)", &temp, 0.1);
+  f.add_double("--w_stereo", "weight of stereo reconstruction terms", &w_stereo, 1.0, mondi::cli::between(0, 1e6));
+  f.add_double("--w_monocular", "weight of temporal reconstruction terms", &w_mono, 1.0, mondi::cli::between(0, 1e6));
+  f.add_double("--w_color", "w_co, colour consistency", &w_color, 0.15, mondi::cli::between(0, 1e6));
+  f.add_double("--w_structure", "w_st, structural consistency", &w_struct, 0.85, mondi::cli::between(0, 1e6));
+  f.add_double("--w_sparse_depth", "w_sz, sparse depth consistency", &w_sparse, 0.0, mondi::cli::between(0, 1e6));
+  f.add_double("--w_ensemble_depth", "w_md, distillation", &w_md, 1.0, mondi::cli::between(0, 1e6));
+  f.add_double("--w_ensemble_temperature", "lambda of the monitor Q = exp(-lambda E)", &temp, 0.1, mondi::cli::between(0, 1e6));
   f.add_double("--w_sparse_select_ensemble", "alpha of beta = 1 - exp(-alpha Z) (-1 = dataset default: VOID 1.0, KITTI 0.001)",
-               &alpha, -1);
-  f.add_int("--sparse_select_dilate_kernel_size", "k of the sparse min-dilation", &dil_k, 3);
-  f.add_double("--w_smoothness", "w_sm (-1 = 0, or 0.1 with --paper_variants)", &w_smooth, -1);
-  f.add_double("--w_weight_decay_depth", "Adam weight decay of the depth net", &wd_depth, 0);
-  f.add_double("--w_weight_decay_pose", "Adam weight decay of the pose net", &wd_pose, 0);
+               &alpha, -1, mondi::cli::between(0, 1e6).or_value(-1));
+  f.add_int("--sparse_select_dilate_kernel_size", "k of the sparse min-dilation", &dil_k, 3, mondi::cli::between(1, 101));
+  f.add_double("--w_smoothness", "w_sm (-1 = 0, or 0.1 with --paper_variants)", &w_smooth, -1, mondi::cli::between(0, 1e6).or_value(-1));
+  f.add_double("--w_weight_decay_depth", "Adam weight decay of the depth net", &wd_depth, 0, mondi::cli::between(0, 1));
+  f.add_double("--w_weight_decay_pose", "Adam weight decay of the pose net", &wd_pose, 0, mondi::cli::between(0, 1));
   f.add_string("--loss_func_ensemble_depth", "l1, l2 or smoothl1", &loss_func, "l1");
-  f.add_int("--epoch_pose_for_ensemble", "epoch from which temporal views enter teacher selection", &epoch_pose, 10);
+  f.add_int("--epoch_pose_for_ensemble", "epoch from which temporal views enter teacher selection", &epoch_pose, 10, mondi::cli::between(0, 1e6));
   f.add_string("--ensemble_method", "mondi, mondi_no_beta, mean, median, random, single, none", &method, "mondi");
-  f.add_int("--ensemble_teacher", "teacher index for --ensemble_method single", &single_teacher, 0);
-  f.add_double("--ensemble_overwrite_delta", "sparse overwrite threshold in metres (0 disables)", &delta, 0.3);
+  f.add_int("--ensemble_teacher", "teacher index for --ensemble_method single", &single_teacher, 0, mondi::cli::between(0, 1023));
+  f.add_double("--ensemble_overwrite_delta", "sparse overwrite threshold in metres (0 disables)", &delta, 0.3, mondi::cli::between(0, 1e3));
   f.add_string("--ensemble_view_combine", "min (code) or mean (paper) over views", &combine, "");
   f.add_string("--ensemble_residual", "reference (sum clamp((1-SSIM)/2)) or paper (1-SSIM)", &residual, "");
   f.add_string("--ensemble_sparse_deviation", "relative_dilated (code) or absolute_window (paper)", &deviation, "");
@@ -144,17 +147,17 @@ int run(const std::vector<std::string>& args) {
   std::string ckpt, resume, restore;
   int n_ckpt, n_summary, val_start, seed, max_steps, threads;
   bool quiet, no_bg;
-  f.add_double("--min_evaluate_depth", "evaluation lower cap (-1 = dataset default)", &min_eval, -1);
-  f.add_double("--max_evaluate_depth", "evaluation upper cap (-1 = dataset default)", &max_eval, -1);
+  f.add_double("--min_evaluate_depth", "evaluation lower cap (-1 = dataset default)", &min_eval, -1, mondi::cli::between(0, 1e4).or_value(-1));
+  f.add_double("--max_evaluate_depth", "evaluation upper cap (-1 = dataset default)", &max_eval, -1, mondi::cli::above(0, 1e4).or_value(-1));
   f.add_string("--checkpoint_path", "output folder", &ckpt, "", true);
-  f.add_int("--n_checkpoint", "steps between checkpoints (and validations)", &n_ckpt, 1000);
-  f.add_int("--n_summary", "steps between PNG summaries (0 = never)", &n_summary, 1000);
-  f.add_int("--validation_start_step", "first step that validates", &val_start, 0);
+  f.add_int("--n_checkpoint", "steps between checkpoints (and validations)", &n_ckpt, 1000, mondi::cli::between(0, mondi::cli::kIntMax));
+  f.add_int("--n_summary", "steps between PNG summaries (0 = never)", &n_summary, 1000, mondi::cli::between(0, mondi::cli::kIntMax));
+  f.add_int("--validation_start_step", "first step that validates", &val_start, 0, mondi::cli::between(0, mondi::cli::kIntMax));
   f.add_string("--resume", "continue bit-exactly from a checkpoint of this trainer", &resume, "");
   f.add_string("--depth_model_restore_path", "initialise the depth net from a checkpoint", &restore, "");
-  f.add_int("--seed", "seed of every random draw (init, data order, augmentation, teacher draws)", &seed, 1);
-  f.add_int("--max_steps", "stop after this many steps (-1 = the whole schedule)", &max_steps, -1);
-  f.add_int("--n_thread", "OpenMP threads (0 = OMP_NUM_THREADS or all cores; results do not depend on it)", &threads, 0);
+  f.add_int("--seed", "seed of every random draw (init, data order, augmentation, teacher draws)", &seed, 1, mondi::cli::between(0, mondi::cli::kIntMax));
+  f.add_int("--max_steps", "stop after this many steps (-1 = the whole schedule)", &max_steps, -1, mondi::cli::between(0, mondi::cli::kIntMax).or_value(-1));
+  f.add_int("--n_thread", "OpenMP threads (0 = OMP_NUM_THREADS or all cores; results do not depend on it)", &threads, 0, mondi::cli::between(0, kMaxThreads));
   f.add_bool("--quiet", "no progress output", &quiet, false);
   f.add_bool("--no_background_loader", "load batches on the training thread", &no_bg, false);
   if (!f.parse(args)) return f.exit_code();

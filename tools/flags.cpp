@@ -1,5 +1,9 @@
 #include "tools/flags.h"
 
+#include <cctype>
+#include <cerrno>
+#include <climits>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -18,16 +22,31 @@ template <class T> std::string join_num(const std::vector<T>& v) {
   for (size_t i = 0; i < v.size(); ++i) os << (i ? " " : "") << v[i];
   return os.str();
 }
-int parse_int(const std::string& flag, const std::string& s) {
+std::string num(double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+void check_range(const std::string& flag, const Range& r, double v, const std::string& text) {
+  if (!r.contains(v)) throw std::invalid_argument(flag + ": " + text + " is outside the valid range " + r.str());
+}
+int parse_int(const std::string& flag, const std::string& s, const Range& r) {
   char* end = nullptr;
-  long v = std::strtol(s.c_str(), &end, 10);
-  if (s.empty() || *end) throw std::invalid_argument(flag + ": expected an integer, got '" + s + "'");
+  errno = 0;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || *end || std::isspace(static_cast<unsigned char>(s[0])))
+    throw std::invalid_argument(flag + ": expected an integer, got '" + s + "'");
+  if (errno == ERANGE || v < INT_MIN || v > INT_MAX) throw std::invalid_argument(flag + ": " + s + " is outside the valid range " + r.str());
+  check_range(flag, r, double(v), s);
   return int(v);
 }
-double parse_double(const std::string& flag, const std::string& s) {
+double parse_double(const std::string& flag, const std::string& s, const Range& r) {
   char* end = nullptr;
-  double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end) throw std::invalid_argument(flag + ": expected a number, got '" + s + "'");
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end || std::isspace(static_cast<unsigned char>(s[0])))
+    throw std::invalid_argument(flag + ": expected a number, got '" + s + "'");
+  if (!std::isfinite(v)) throw std::invalid_argument(flag + ": expected a finite number, got '" + s + "'");
+  check_range(flag, r, v, s);
   return v;
 }
 bool parse_bool(const std::string& flag, const std::string& s) {
@@ -38,6 +57,21 @@ bool parse_bool(const std::string& flag, const std::string& s) {
 
 }  // namespace
 
+bool Range::contains(double x) const {
+  if (special && x == *special) return true;
+  return (lo_open ? x > lo : x >= lo) && x <= hi;
+}
+
+std::string Range::str() const {
+  const double big = std::numeric_limits<double>::max();
+  std::string s;
+  if (lo == -big && hi == big) s = "any number";
+  else if (hi == big) s = (lo_open ? "> " : ">= ") + num(lo);
+  else s = (lo_open ? "(" : "[") + num(lo) + ", " + num(hi) + "]";
+  if (special) s += " or " + num(*special);
+  return s;
+}
+
 Flags::Flags(std::string program, std::string description)
     : program_(std::move(program)), description_(std::move(description)) {}
 
@@ -45,15 +79,15 @@ void Flags::add_string(const std::string& n, const std::string& h, std::string* 
   *d = def;
   flags_.push_back({n, h, def, Kind::String, d, req});
 }
-void Flags::add_int(const std::string& n, const std::string& h, int* d, int def) {
+void Flags::add_int(const std::string& n, const std::string& h, int* d, int def, Range r) {
   *d = def;
-  flags_.push_back({n, h, std::to_string(def), Kind::Int, d});
+  flags_.push_back({n, h, std::to_string(def), Kind::Int, d, false, false, r});
 }
-void Flags::add_double(const std::string& n, const std::string& h, double* d, double def) {
+void Flags::add_double(const std::string& n, const std::string& h, double* d, double def, Range r) {
   *d = def;
   std::ostringstream os;
   os << def;
-  flags_.push_back({n, h, os.str(), Kind::Double, d});
+  flags_.push_back({n, h, os.str(), Kind::Double, d, false, false, r});
 }
 void Flags::add_bool(const std::string& n, const std::string& h, bool* d, bool def) {
   *d = def;
@@ -64,13 +98,14 @@ void Flags::add_strings(const std::string& n, const std::string& h, std::vector<
   *d = def;
   flags_.push_back({n, h, join(def), Kind::Strings, d, req});
 }
-void Flags::add_doubles(const std::string& n, const std::string& h, std::vector<double>* d, std::vector<double> def) {
+void Flags::add_doubles(const std::string& n, const std::string& h, std::vector<double>* d, std::vector<double> def,
+                        Range r) {
   *d = def;
-  flags_.push_back({n, h, join_num(def), Kind::Doubles, d});
+  flags_.push_back({n, h, join_num(def), Kind::Doubles, d, false, false, r});
 }
-void Flags::add_ints(const std::string& n, const std::string& h, std::vector<int>* d, std::vector<int> def) {
+void Flags::add_ints(const std::string& n, const std::string& h, std::vector<int>* d, std::vector<int> def, Range r) {
   *d = def;
-  flags_.push_back({n, h, join_num(def), Kind::Ints, d});
+  flags_.push_back({n, h, join_num(def), Kind::Ints, d, false, false, r});
 }
 
 Flags::Flag* Flags::find(const std::string& name) {
@@ -100,8 +135,10 @@ std::string Flags::help() const {
       case Kind::Bool: break;
     }
     os << "\n      " << f.help;
+    const bool numeric = f.kind == Kind::Int || f.kind == Kind::Double || f.kind == Kind::Ints || f.kind == Kind::Doubles;
     if (f.required) os << " (required)";
-    else if (!f.def.empty()) os << " (default: " << f.def << ")";
+    else if (!f.def.empty()) os << " (default: " << f.def << (numeric ? "; valid: " + f.range.str() : "") << ")";
+    else if (numeric) os << " (valid: " << f.range.str() << ")";
     os << "\n";
   }
   os << "  --help\n      show this message\n";
@@ -149,21 +186,21 @@ bool Flags::parse(const std::vector<std::string>& args) {
       };
       switch (f->kind) {
         case Kind::String: *static_cast<std::string*>(f->dst) = next_value(); break;
-        case Kind::Int: *static_cast<int*>(f->dst) = parse_int(f->name, next_value()); break;
-        case Kind::Double: *static_cast<double*>(f->dst) = parse_double(f->name, next_value()); break;
+        case Kind::Int: *static_cast<int*>(f->dst) = parse_int(f->name, next_value(), f->range); break;
+        case Kind::Double: *static_cast<double*>(f->dst) = parse_double(f->name, next_value(), f->range); break;
         case Kind::Bool:
           *static_cast<bool*>(f->dst) = negated ? false : has_value ? parse_bool(f->name, value) : true;
           break;
         case Kind::Strings: *static_cast<std::vector<std::string>*>(f->dst) = list_values(); break;
         case Kind::Doubles: {
           std::vector<double> v;
-          for (auto& s : list_values()) v.push_back(parse_double(f->name, s));
+          for (auto& s : list_values()) v.push_back(parse_double(f->name, s, f->range));
           *static_cast<std::vector<double>*>(f->dst) = v;
           break;
         }
         case Kind::Ints: {
           std::vector<int> v;
-          for (auto& s : list_values()) v.push_back(parse_int(f->name, s));
+          for (auto& s : list_values()) v.push_back(parse_int(f->name, s, f->range));
           *static_cast<std::vector<int>*>(f->dst) = v;
           break;
         }

@@ -1,14 +1,19 @@
 #include "train/data/path_list.h"
 
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
-#include <unistd.h>
+
+#include "engine/file_reader.h"
+#include "engine/file_writer.h"
 
 namespace mondi::data {
 namespace fs = std::filesystem;
 
-std::string PathList::where(std::size_t i) const { return file + ":" + std::to_string(i + 1); }
+constexpr uint64_t kMaxListBytes = uint64_t(1) << 30;
+
+std::string PathList::where(std::size_t i) const {
+  return file + ":" + std::to_string(i < lines.size() ? lines[i] : i + 1);
+}
 
 std::string resolve_path(const std::string& root, const std::string& p) {
   if (root.empty() || fs::path(p).is_absolute()) return p;
@@ -16,46 +21,47 @@ std::string resolve_path(const std::string& root, const std::string& p) {
 }
 
 PathList read_path_list(const std::string& list_file, const std::string& root) {
-  std::ifstream f(list_file);
-  if (!f) {
-    throw std::runtime_error("path list " + list_file + ": " +
-                             (fs::exists(list_file) ? "cannot open file" : "file not found"));
-  }
+  const std::string text = read_file_bytes(list_file, kMaxListBytes, "path list");
+  if (text.find('\0') != std::string::npos)
+    throw std::runtime_error("path list " + list_file + ": holds binary data (NUL byte), not text");
   PathList list;
   list.file = list_file;
-  std::string line;
-  while (std::getline(f, line)) {
-    while (!line.empty() && (line.back() == '\r' || line.back() == '\n')) line.pop_back();
-    if (line.empty()) break;
-    auto b = line.find_first_not_of(" \t");
-    auto e = line.find_last_not_of(" \t");
+  std::size_t blank_line = 0;  // first blank line not yet followed by an entry (0 = none)
+  std::size_t line_no = 0;
+  for (std::size_t i = 0; i < text.size();) {
+    std::size_t j = text.find('\n', i);
+    if (j == std::string::npos) j = text.size();
+    std::string line = text.substr(i, j - i);
+    i = j + 1;
+    ++line_no;
+    const auto b = line.find_first_not_of(" \t\r");
     if (b == std::string::npos) {
-      throw std::runtime_error("path list " + list.where(list.paths.size()) + ": line holds only blanks");
+      if (!blank_line) blank_line = line_no;
+      continue;
     }
+    if (line[b] == '#') continue;
+    if (blank_line)
+      throw std::runtime_error("path list " + list_file + ":" + std::to_string(blank_line) +
+                               ": blank line inside the list (entries follow at line " + std::to_string(line_no) +
+                               "); remove it, or start comments with '#'");
+    const auto e = line.find_last_not_of(" \t\r");
     list.paths.push_back(resolve_path(root, line.substr(b, e - b + 1)));
+    list.lines.push_back(line_no);
   }
   if (list.paths.empty()) throw std::runtime_error("path list " + list_file + ": no entries");
   return list;
 }
 
 void write_path_list(const std::string& list_file, const std::vector<std::string>& paths) {
-  std::string tmp = list_file + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    if (!f) throw std::runtime_error("path list " + list_file + ": cannot open for writing");
-    for (const auto& p : paths) {
-      if (p.empty() || p.find('\n') != std::string::npos)
-        throw std::invalid_argument("path list " + list_file + ": empty or multi-line path");
-      f << p << '\n';
-    }
-    if (!f) throw std::runtime_error("path list " + list_file + ": write failed");
+  std::string text;
+  for (const auto& p : paths) {
+    if (p.empty() || p.find_first_of("\n\r") != std::string::npos || p.front() == '#' ||
+        p.find_first_not_of(" \t") != 0 || p.back() == ' ' || p.back() == '\t')
+      throw std::invalid_argument("path list " + list_file + ": path '" + p +
+                                  "' cannot be written to a list (empty, multi-line, '#'-led or blank-padded)");
+    text += p + '\n';
   }
-  std::error_code ec;
-  fs::rename(tmp, list_file, ec);
-  if (ec) {
-    fs::remove(tmp);
-    throw std::runtime_error("path list " + list_file + ": cannot rename temporary file: " + ec.message());
-  }
+  write_file_atomic(list_file, text);
 }
 
 void check_aligned(const PathList& reference, const PathList& other) {
