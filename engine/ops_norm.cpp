@@ -12,12 +12,13 @@ namespace mondi {
 // y = γ x̂ + β.  Backward:  dβ = Σ dy,  dγ = Σ dy·x̂,
 // dx = γ/√(σ²+ε) · (dy − dβ/M − x̂·dγ/M).
 Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor running_mean, Tensor running_var,
-                     double momentum, double eps) {
+                     double momentum, double eps, const std::string& layer) {
   const int64_t C = x.dim(-1), M = x.numel() / C;
   check_shape(gamma.value(), {C}, "batch_norm gamma");
   check_shape(beta.value(), {C}, "batch_norm beta");
-  if (M < 2) throw std::invalid_argument("batch_norm_train: needs more than one value per channel, got " +
-                                         shape_str(x.shape()));
+  if (M < 2)
+    throw std::invalid_argument(layer + ": expected more than 1 value per channel when training, got input of shape " +
+                                shape_str(x.shape()) + " (N×H×W = 1; use a larger batch or input)");
   Tensor y = Tensor::empty(x.shape(), x.dtype());
   Tensor xhat = Tensor::empty(x.shape(), x.dtype());
   std::vector<double> inv_std(C);

@@ -14,6 +14,7 @@ PoseNet::ConvBN PoseNet::make_conv_bn(ParamBuilder& b, const std::string& prefix
   c.beta = b.param(prefix + ".batch_norm.bias", {cout}, Init::zeros());
   c.running_mean = b.buffer(prefix + ".batch_norm.running_mean", {cout}, Init::zeros());
   c.running_var = b.buffer(prefix + ".batch_norm.running_var", {cout}, Init::ones());
+  c.name = "PoseNet " + prefix + ".batch_norm";
   return c;
 }
 
@@ -55,7 +56,7 @@ PoseNet::PoseNet(const PoseNetConfig& cfg, uint64_t seed, DType dtype)
 
 Var PoseNet::conv_bn_relu(const ConvBN& c, const Var& x) const {
   return relu(batch_norm_train(c.conv(x), c.gamma, c.beta, c.running_mean.value(), c.running_var.value(),
-                               cfg_.bn_momentum, cfg_.bn_eps));
+                               cfg_.bn_momentum, cfg_.bn_eps, c.name));
 }
 
 Var PoseNet::forward(const Var& image_target, const Var& image_source) const {

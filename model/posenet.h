@@ -42,6 +42,7 @@ class PoseNet {
   struct ConvBN {
     Conv conv;
     Var gamma, beta, running_mean, running_var;
+    std::string name;  // "<prefix>.batch_norm", for errors
   };
   struct ResBlock {
     ConvBN conv1, conv2;

@@ -197,6 +197,9 @@ TEST_CASE("import-rgbd on the TUM sample (plain N.png / N_depth.png, intrinsics 
   CHECK(e.find("tum-fr2-desk") != std::string::npos);
   o.K = Mat3{520.9, 0, 325.1, 0, 521.0, 249.7, 0, 0, 1};
   o.n_points = 500;
+  e = error_of([&] { import_rgbd(o); });  // the plain layout does not say its unit
+  CHECK(e.find("--depth_scale") != std::string::npos);
+  o.depth_scale = 5000;
   ImportResult r = import_rgbd(o);
   CHECK(r.sequence.format == "plain");
   CHECK(r.sequence.depth_scale == 5000);

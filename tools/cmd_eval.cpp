@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -10,6 +11,8 @@
 #include <vector>
 
 #include "engine/colormap.h"
+#include "engine/file_reader.h"
+#include "engine/file_writer.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "tools/command.h"
@@ -110,34 +113,30 @@ int run(const std::vector<std::string>& args) {
   if (!(err_max > 0)) throw std::invalid_argument("--error_map_max must be > 0");
 
   data::PathList gt = data::read_path_list(gt_list, root);
-  std::ofstream out;
-  if (!csv.empty()) {
-    if (fs::path(csv).has_parent_path()) fs::create_directories(fs::path(csv).parent_path());
-    out.open(csv);
-    if (!out) throw std::runtime_error("--output_csv: cannot write " + csv);
+  // Text outputs are built in memory and written atomically at the end, so an existing file is left
+  // untouched by a run that fails; the targets are checked before any work starts.
+  for (const auto* p : {&csv, &cong_csv, &md_file})
+    if (!p->empty()) check_output_target(*p);
+  std::ostringstream out, cong_out;
+  std::string md_rows;
+  if (!csv.empty())
     out << "prediction_list,index,prediction,ground_truth,n_pixels,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_nonpositive\n";
-  }
   std::vector<Tensor> gt_maps(gt.size());
   std::printf("evaluation range (%.3g, %.3g) m, %zu images\n", range.min_depth, range.max_depth, gt.size());
   std::printf("%-40s %6s %10s %10s %10s %10s\n", "prediction list", "images", "MAE", "RMSE", "iMAE", "iRMSE");
   auto markdown = [&](const std::string& name, const eval::MetricSummary& sm) {
     if (md_file.empty()) return;
-    std::ofstream md(md_file, std::ios::app);
-    if (!md) throw std::runtime_error("--append_markdown: cannot write " + md_file);
     char row[256];
     std::snprintf(row, sizeof row, "| %s | %.2f | %.2f | %.2f | %.2f |\n", (label.empty() ? name : label).c_str(),
                   sm.mean.mae, sm.mean.rmse, sm.mean.imae, sm.mean.irmse);
-    md << row;
+    md_rows += row;
   };
   std::vector<data::PathList> teachers;
   for (auto& t : teacher_lists) {
     teachers.push_back(data::read_path_list(t, root));
     data::check_aligned(gt, teachers.back());
   }
-  std::ofstream cong_out;
   if (!cong_csv.empty()) {
-    cong_out.open(cong_csv);
-    if (!cong_out) throw std::runtime_error("--congruence_csv: cannot write " + cong_csv);
     cong_out << "prediction,index,n_pixels,better_than_all,prediction_right";
     for (size_t j = 0; j < teachers.size(); ++j) cong_out << ",teacher" << j << "_right,negative_flip_teacher" << j;
     cong_out << "\n";
@@ -150,7 +149,7 @@ int run(const std::vector<std::string>& args) {
     if (!gt_maps[i].defined()) gt_maps[i] = read_map(gt.paths[i], gt_scale);
     eval::Congruence c = eval::congruence(p, tm, gt_maps[i], range, tol);
     cong.push_back(c);
-    if (cong_out.is_open()) {
+    if (!cong_csv.empty()) {
       cong_out << name << ',' << i << ',' << c.n_pixels << ',' << csv_num(c.better_than_all) << ','
                << csv_num(c.student_right);
       for (size_t j = 0; j < teachers.size(); ++j)
@@ -201,7 +200,7 @@ int run(const std::vector<std::string>& args) {
     eval::ModelEvaluation me = eval::evaluate_model(*net, ds, range, true);
     for (size_t i = 0; i < me.predictions.size(); ++i) {
       const auto& m = me.per_image[i];
-      if (out.is_open())
+      if (!csv.empty())
         out << ckpt << ',' << i << ",," << gt.paths[i] << ',' << m.n_pixels << ',' << csv_num(m.mae) << ','
             << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ',' << m.n_nonpositive << '\n';
       add_congruence(ckpt, i, me.predictions[i]);
@@ -234,7 +233,7 @@ int run(const std::vector<std::string>& args) {
       per.push_back(m);
       nonpos += m.n_nonpositive;
       add_congruence(pl, i, p);
-      if (out.is_open())
+      if (!csv.empty())
         out << pl << ',' << i << ',' << pred.paths[i] << ',' << gt.paths[i] << ',' << m.n_pixels << ','
             << csv_num(m.mae) << ',' << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ','
             << m.n_nonpositive << '\n';
@@ -254,8 +253,16 @@ int run(const std::vector<std::string>& args) {
                    pl.c_str(), (long long)nonpos);
     }
   }
+  if (!csv.empty()) write_file_atomic(csv, out.str(), {.make_parents = true});
+  if (!cong_csv.empty()) write_file_atomic(cong_csv, cong_out.str(), {.make_parents = true});
+  if (!md_file.empty()) {
+    // Appending = the old table plus the new rows, replaced as a whole.
+    std::string old;
+    if (fs::exists(md_file)) old = read_file_bytes(md_file, uint64_t(1) << 28, "--append_markdown");
+    write_file_atomic(md_file, old + md_rows, {.make_parents = true});
+  }
   std::printf("units: MAE, RMSE in mm; iMAE, iRMSE in 1/km\n");
-  if (out.is_open()) std::printf("per-image metrics: %s\n", csv.c_str());
+  if (!csv.empty()) std::printf("per-image metrics: %s\n", csv.c_str());
   return 0;
 }
 

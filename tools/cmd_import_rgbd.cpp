@@ -31,7 +31,7 @@ int run(const std::vector<std::string>& args) {
   f.add_int("--n_points", "sparse points per frame (0: --density of the pixels)", &o.n_points, 0, mondi::cli::between(0, 1e7));
   f.add_double("--density", "fraction of pixels with a sparse point when --n_points is 0", &o.density, 0.005, mondi::cli::above(0, 1));
   f.add_int("--min_distance", "minimum distance between chosen corners in pixels", &o.min_distance, 4, mondi::cli::between(0, 1e4));
-  f.add_double("--depth_scale", "raw depth value / scale = metres (0: tum/plain 5000, sun3d 1000)", &o.depth_scale, 0, mondi::cli::above(0, 1e7).or_value(0));
+  f.add_double("--depth_scale", "raw depth value / scale = metres (0: the layout's unit: tum 5000, sun3d 1000; plain records none, so it needs this flag)", &o.depth_scale, 0, mondi::cli::above(0, 1e7).or_value(0));
   f.add_string("--intrinsics", "3x3 K file (.txt with 9 numbers or .npy), overrides camera-intrinsics.txt", &intrinsics, "");
   f.add_double("--fx", "focal length x (with --fy --cx --cy, overrides camera-intrinsics.txt)", &fx, 0, mondi::cli::above(0, 1e6).or_value(0));
   f.add_double("--fy", "focal length y", &fy, 0, mondi::cli::above(0, 1e6).or_value(0));
@@ -62,6 +62,7 @@ int run(const std::vector<std::string>& args) {
     std::fprintf(stderr, "mondi %s\n", e.what());  // library messages start with "import-rgbd: "
     return 1;
   }
+  for (const auto& w : r.warnings) std::fprintf(stderr, "mondi import-rgbd: warning: %s\n", w.c_str());
   if (!quiet) {
     const auto& K = r.sequence.K;
     std::printf("import-rgbd: %s layout, %zu frames, depth scale %g -> %s\n", r.sequence.format.c_str(),
@@ -69,7 +70,7 @@ int run(const std::vector<std::string>& args) {
     std::printf("  %lld triplets, %lld single frames, %.1f sparse points per frame, poses %s\n",
                 (long long)r.n_triplets, (long long)r.n_singles,
                 double(r.n_points_total) / double(r.sequence.frames.size()), r.wrote_poses ? "written" : "not available");
-    std::printf("  K = [%g 0 %g; 0 %g %g; 0 0 1]\n", K[0], K[2], K[4], K[5]);
+    std::printf("  K = [%g 0 %g; 0 %g %g; 0 0 1], median depth %.3f m\n", K[0], K[2], K[4], K[5], r.median_depth);
     for (const auto& l : r.lists) std::printf("  %s\n", l.c_str());
   }
   return 0;

@@ -29,7 +29,9 @@ const char* kDescription =
     "--stale_validity (validity map not updated after point removal).\n"
     "\n"
     "Outputs in --checkpoint_path: train_log.csv (every loss term, mean Q, teacher win fractions, learning\n"
-    "rates, timing), validation.csv, checkpoint-<step>.mondi, last.mondi, best.mondi, summaries/step<N>/*.png.";
+    "rates, timing, skipped = 1 for a step whose update was skipped), validation.csv, checkpoint-<step>.mondi,\n"
+    "last.mondi, best.mondi, summaries/step<N>/*.png. Every file is replaced atomically; --resume trims both\n"
+    "logs to the resumed step, so replayed steps are never logged twice; a fresh run starts fresh logs.";
 
 std::vector<int> to_1based(const std::vector<int>& v) {
   std::vector<int> o;
@@ -160,6 +162,14 @@ int run(const std::vector<std::string>& args) {
   f.add_int("--n_thread", "OpenMP threads (0 = OMP_NUM_THREADS or all cores; results do not depend on it)", &threads, 0, mondi::cli::between(0, kMaxThreads));
   f.add_bool("--quiet", "no progress output", &quiet, false);
   f.add_bool("--no_background_loader", "load batches on the training thread", &no_bg, false);
+  bool skip_bad, skip_nonfinite, no_check;
+  f.add_bool("--skip_bad_samples",
+             "drop (and count) training samples whose sparse map has no point or a teacher map is all zero; "
+             "without it such a sample is an error naming the file", &skip_bad, false);
+  f.add_bool("--no_data_check", "skip the start-up scan of sparse and teacher maps", &no_check, false);
+  f.add_bool("--skip_nonfinite_steps",
+             "skip (and count) the update of a step whose loss or gradient is not finite; without it the run stops "
+             "and saves the state of the last good step", &skip_nonfinite, false);
   if (!f.parse(args)) return f.exit_code();
   if (threads > 0) omp_set_num_threads(threads);
 
@@ -292,6 +302,9 @@ int run(const std::vector<std::string>& args) {
   c.max_steps = max_steps;
   c.quiet = quiet;
   c.background_loader = !no_bg;
+  c.skip_bad_samples = skip_bad;
+  c.check_data = !no_check;
+  c.skip_nonfinite_steps = skip_nonfinite;
 
   train::Trainer trainer(c);
   auto v = trainer.run();

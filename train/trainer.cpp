@@ -24,6 +24,16 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// "" when every element of `t` (float32) is finite, else `what`. Tests the exponent bits so the loop
+// vectorises; NaN and ±inf are exactly the values whose exponent field is all ones.
+std::string nonfinite_in(const Tensor& t, const std::string& what) {
+  if (!t.defined()) return {};
+  const uint32_t* p = static_cast<const uint32_t*>(t.raw());
+  uint32_t bad = 0;
+  for (int64_t i = 0; i < t.numel(); ++i) bad |= uint32_t((p[i] & 0x7F800000u) == 0x7F800000u);
+  return bad ? what : std::string();
+}
+
 // Slice sample n of an [N][...] tensor as [...] (copy).
 Tensor sample_of(const Tensor& t, int64_t n) {
   Shape s(t.shape().begin() + 1, t.shape().end());
@@ -40,8 +50,12 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
   if (cfg_.n_batch < 1) throw std::invalid_argument("--n_batch must be positive");
   cfg_.depth_net.validate();
   fs::create_directories(cfg_.checkpoint_path);
+  if (const int n = remove_stale_temps(cfg_.checkpoint_path); n > 0 && !cfg_.quiet)
+    std::fprintf(stderr, "mondi train: removed %d temporary file(s) left by an interrupted run in %s\n", n,
+                 cfg_.checkpoint_path.c_str());
 
   train_ds_ = std::make_unique<data::Dataset>(cfg_.train_data);
+  if (cfg_.check_data) check_training_data();
   if (cfg_.ensemble.method != EnsembleMethod::None && train_ds_->n_teachers() == 0)
     throw std::invalid_argument(std::string("--ensemble_method ") + ensemble_method_name(cfg_.ensemble.method) +
                                 " needs teacher outputs (--train_teacher_output0_paths)");
@@ -63,8 +77,39 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
   if (!cfg_.resume_path.empty()) load_checkpoint(cfg_.resume_path);
 }
 
-Trainer::~Trainer() {
-  if (csv_) std::fclose(csv_);
+Trainer::~Trainer() = default;
+
+void Trainer::check_training_data() {
+  const int64_t n = train_ds_->size();
+  const int streams = train_ds_->stereo() ? 2 : 1;
+  std::vector<std::string> why(std::size_t(n * streams));
+  std::vector<std::string> error(std::size_t(n * streams));
+  // Reads only the sparse and teacher maps; samples in parallel, results in sample order.
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int64_t k = 0; k < n * streams; ++k) {
+    try {
+      why[std::size_t(k)] = train_ds_->defect(k / streams, int(k % streams));
+    } catch (const std::exception& e) {
+      error[std::size_t(k)] = e.what();
+    }
+  }
+  for (const auto& e : error)
+    if (!e.empty()) throw std::runtime_error(e);
+  std::vector<int64_t> bad;
+  for (int64_t i = 0; i < n; ++i)
+    for (int s = 0; s < streams; ++s)
+      if (!why[std::size_t(i * streams + s)].empty()) {
+        if (!cfg_.skip_bad_samples)
+          throw std::runtime_error(why[std::size_t(i * streams + s)] +
+                                   "; fix or remove the sample, or pass --skip_bad_samples to drop such samples");
+        if (bad.empty() || bad.back() != i) bad.push_back(i);
+        if (!cfg_.quiet) std::fprintf(stderr, "mondi train: skipping %s\n", why[std::size_t(i * streams + s)].c_str());
+      }
+  if (bad.empty()) return;
+  if (int64_t(bad.size()) == n) throw std::runtime_error("every training sample is unusable (see above)");
+  train_ds_->exclude(bad);
+  std::fprintf(stderr, "mondi train: --skip_bad_samples dropped %zu of %lld training samples; %lld remain\n", bad.size(),
+               (long long)n, (long long)train_ds_->size());
 }
 
 StepStats Trainer::train_step(const data::Batch& b, int epoch) {
@@ -126,6 +171,11 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
   depth_->params().zero_grad();
   if (pose_) pose_->params().zero_grad();
   backward(st.loss.total);
+  // No update from a non-finite loss or gradient: the weights stay those of the last good step.
+  st.nonfinite = std::isfinite(st.loss.total_value) ? "" : "loss (" + std::to_string(st.loss.total_value) + ")";
+  if (st.nonfinite.empty()) st.nonfinite = nonfinite_in(depth_->params().grads(), "depth-net gradient");
+  if (st.nonfinite.empty() && pose_) st.nonfinite = nonfinite_in(pose_->params().grads(), "pose-net gradient");
+  if (!st.nonfinite.empty()) return st;
   opt_depth_->step();
   if (opt_pose_) opt_pose_->step();
 
@@ -156,24 +206,22 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
 }
 
 void Trainer::log_row(const StepStats& s) {
-  if (!csv_) {
-    const std::string path = (fs::path(cfg_.checkpoint_path) / "train_log.csv").string();
-    const bool exists = fs::exists(path) && !cfg_.resume_path.empty();
-    csv_ = std::fopen(path.c_str(), exists ? "a" : "w");
-    if (!csv_) throw std::runtime_error("cannot write " + path);
-    if (!exists) {
-      std::fprintf(csv_, "step,epoch,loss,loss_md,loss_co,loss_st,loss_sm,loss_sz,mean_q,warmup,lr_depth,lr_pose,"
-                         "step_seconds,wait_seconds");
-      for (size_t i = 0; i < s.win_fraction.size(); ++i) std::fprintf(csv_, ",win_teacher%zu", i);
-      std::fprintf(csv_, "\n");
-    }
+  if (!csv_.is_open()) {
+    std::string header = "step,epoch,loss,loss_md,loss_co,loss_st,loss_sm,loss_sz,mean_q,warmup,lr_depth,lr_pose,"
+                         "step_seconds,wait_seconds,skipped";
+    for (size_t i = 0; i < s.win_fraction.size(); ++i) header += ",win_teacher" + std::to_string(i);
+    csv_ = LogFile((fs::path(cfg_.checkpoint_path) / "train_log.csv").string(), header);
   }
-  std::fprintf(csv_, "%lld,%d,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%d,%.4g,%.4g,%.4f,%.4f", (long long)s.step, s.epoch,
-               s.loss.total_value, s.loss.md, s.loss.co, s.loss.st, s.loss.sm, s.loss.sz, s.mean_q, int(s.warmup),
-               s.lr_depth, s.lr_pose, s.step_seconds, s.wait_seconds);
-  for (double f : s.win_fraction) std::fprintf(csv_, ",%.5f", f);
-  std::fprintf(csv_, "\n");
-  std::fflush(csv_);
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%lld,%d,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g,%d,%.4g,%.4g,%.4f,%.4f,%d", (long long)s.step,
+                s.epoch, s.loss.total_value, s.loss.md, s.loss.co, s.loss.st, s.loss.sm, s.loss.sz, s.mean_q,
+                int(s.warmup), s.lr_depth, s.lr_pose, s.step_seconds, s.wait_seconds, int(!s.nonfinite.empty()));
+  std::string row = buf;
+  for (double f : s.win_fraction) {
+    std::snprintf(buf, sizeof buf, ",%.5f", f);
+    row += buf;
+  }
+  csv_.append_line(row);
 }
 
 void Trainer::write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens) {
@@ -235,18 +283,18 @@ void Trainer::write_selection_stats() const {
   const int M = int(wins_.size());
   if (M == 0) return;
   const std::string path = (fs::path(cfg_.checkpoint_path) / "selection_stats.csv").string();
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path);
-  std::fprintf(f, "depth_min_m,depth_max_m");
-  for (int i = 0; i < M; ++i) std::fprintf(f, ",teacher%d", i);
-  std::fprintf(f, "\n");
+  std::string text = "depth_min_m,depth_max_m";
+  char buf[64];
+  for (int i = 0; i < M; ++i) text += ",teacher" + std::to_string(i);
+  text += "\n";
   const double w = cfg_.depth_net.max_depth / kDepthBins;
   for (int b = 0; b < kDepthBins; ++b) {
-    std::fprintf(f, "%.3f,%.3f", b * w, (b + 1) * w);
-    for (int i = 0; i < M; ++i) std::fprintf(f, ",%lld", (long long)depth_bin_wins_[size_t(b) * M + i]);
-    std::fprintf(f, "\n");
+    std::snprintf(buf, sizeof buf, "%.3f,%.3f", b * w, (b + 1) * w);
+    text += buf;
+    for (int i = 0; i < M; ++i) text += "," + std::to_string(depth_bin_wins_[size_t(b) * M + i]);
+    text += "\n";
   }
-  std::fclose(f);
+  write_file_atomic(path, text);
 }
 
 ValidationResult Trainer::validate() {
@@ -275,8 +323,17 @@ std::optional<ValidationResult> Trainer::run() {
                  pose_ ? (", pose net " + std::to_string(pose_->params().trainable_numel()) + " params").c_str() : "");
   Progress progress("train", total);
   std::optional<ValidationResult> last_val;
+  for (const char* log : {"train_log.csv", "validation.csv"}) {
+    const std::string path = (fs::path(cfg_.checkpoint_path) / log).string();
+    // A resumed run replays the steps after its checkpoint: drop their rows so no step is logged
+    // twice. A fresh run starts fresh logs.
+    if (!cfg_.resume_path.empty()) trim_csv_log(path, step_);
+    else if (fs::is_regular_file(path)) fs::remove(path);
+  }
+  LogFile val_log;
   auto checkpoint_and_validate = [&](bool final) {
-    save_checkpoint((fs::path(cfg_.checkpoint_path) / ("checkpoint-" + std::to_string(step_) + ".mondi")).string());
+    last_checkpoint_ = (fs::path(cfg_.checkpoint_path) / ("checkpoint-" + std::to_string(step_) + ".mondi")).string();
+    save_checkpoint(last_checkpoint_);
     save_checkpoint((fs::path(cfg_.checkpoint_path) / "last.mondi").string());
     write_selection_stats();
     if (val_ds_ && (step_ >= cfg_.validation_start_step || final)) {
@@ -297,15 +354,13 @@ std::optional<ValidationResult> Trainer::run() {
         best_ = m;
         save_checkpoint((fs::path(cfg_.checkpoint_path) / "best.mondi").string());
       }
-      const std::string path = (fs::path(cfg_.checkpoint_path) / "validation.csv").string();
-      const bool exists = fs::exists(path);
-      FILE* f = std::fopen(path.c_str(), "a");
-      if (f) {
-        if (!exists) std::fprintf(f, "step,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_images,best\n");
-        std::fprintf(f, "%lld,%.3f,%.3f,%.3f,%.3f,%lld,%d\n", (long long)step_, m.mae, m.rmse, m.imae, m.irmse,
-                     (long long)v.summary.n_images, int(is_best));
-        std::fclose(f);
-      }
+      if (!val_log.is_open())
+        val_log = LogFile((fs::path(cfg_.checkpoint_path) / "validation.csv").string(),
+                          "step,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_images,best");
+      char row[256];
+      std::snprintf(row, sizeof row, "%lld,%.3f,%.3f,%.3f,%.3f,%lld,%d", (long long)step_, m.mae, m.rmse, m.imae,
+                    m.irmse, (long long)v.summary.n_images, int(is_best));
+      val_log.append_line(row);
       if (!cfg_.quiet)
         std::fprintf(stderr, "\nvalidation step %lld: MAE %.2f RMSE %.2f iMAE %.2f iRMSE %.2f%s\n", (long long)step_,
                      m.mae, m.rmse, m.imae, m.irmse, is_best ? " (best)" : "");
@@ -331,9 +386,31 @@ std::optional<ValidationResult> Trainer::run() {
       s.lr_pose = opt_pose_ ? opt_pose_->lr() : 0.0;
       s.wait_seconds = wait;
       s.step_seconds = seconds_since(t0);
-      if (!std::isfinite(s.loss.total_value))
-        throw std::runtime_error("loss became " + std::to_string(s.loss.total_value) + " at step " +
-                                 std::to_string(step_) + " (last good checkpoint kept in " + cfg_.checkpoint_path + ")");
+      if (!s.nonfinite.empty()) {
+        if (!cfg_.skip_nonfinite_steps) {
+          // The weights in memory are those after step_ - 1: save them, if they are finite, so no good
+          // work is lost, and say exactly what is on disk.
+          --step_;
+          std::string kept;
+          const bool weights_ok = nonfinite_in(depth_->params().values(), "x").empty() &&
+                                  (!pose_ || nonfinite_in(pose_->params().values(), "x").empty());
+          if (weights_ok) {
+            const std::string p = (fs::path(cfg_.checkpoint_path) / "last.mondi").string();
+            save_checkpoint(p);
+            kept = "the state after step " + std::to_string(step_) + " (the last good step) is saved as " + p;
+          } else {
+            kept = "the network's buffers are no longer finite, so nothing new was saved";
+          }
+          kept += last_checkpoint_.empty() ? "; no periodic checkpoint was written by this run"
+                                           : "; the last periodic checkpoint is " + last_checkpoint_;
+          throw std::runtime_error("non-finite " + s.nonfinite + " at step " + std::to_string(step_ + 1) +
+                                   "; no update was applied. " + kept +
+                                   ". Lower the learning rate, check the inputs, or pass --skip_nonfinite_steps");
+        }
+        ++skipped_steps_;
+        std::fprintf(stderr, "\nmondi train: step %lld: non-finite %s, update skipped (%lld skipped so far)\n",
+                     (long long)step_, s.nonfinite.c_str(), (long long)skipped_steps_);
+      }
       if (cfg_.n_log > 0 && step_ % cfg_.n_log == 0) log_row(s);
       if (!cfg_.quiet) {
         char extra[160];
@@ -346,6 +423,9 @@ std::optional<ValidationResult> Trainer::run() {
   }
   checkpoint_and_validate(true);
   if (!cfg_.quiet) progress.finish();
+  if (skipped_steps_ > 0)
+    std::fprintf(stderr, "mondi train: %lld step(s) had a non-finite loss or gradient and were skipped\n",
+                 (long long)skipped_steps_);
   return last_val;
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "engine/adam.h"
+#include "engine/file_writer.h"
 #include "train/eval/evaluate_model.h"
 #include "model/depth_net.h"
 #include "model/posenet.h"
@@ -58,6 +59,15 @@ struct TrainConfig {
   uint64_t seed = 1;
   bool background_loader = true;
   bool quiet = false;
+
+  // Data sanity before work starts: every training sample's sparse map must hold a point and every
+  // teacher map a prediction. A bad sample is an error naming the file, or, with skip_bad_samples,
+  // is dropped and counted.
+  bool check_data = true;
+  bool skip_bad_samples = false;
+  // A step whose loss or any weight gradient is not finite: stop with the state of the last good
+  // step (default), or skip that step's update and count it.
+  bool skip_nonfinite_steps = false;
 };
 
 struct StepStats {
@@ -67,6 +77,7 @@ struct StepStats {
   double mean_q = 0, lr_depth = 0, lr_pose = 0, step_seconds = 0, wait_seconds = 0;
   std::vector<double> win_fraction;
   bool warmup = false;
+  std::string nonfinite;  // what was not finite ("" = the step was applied)
 };
 
 struct ValidationResult {
@@ -108,7 +119,10 @@ class Trainer {
   std::vector<int64_t> depth_bin_wins_;
   void write_selection_stats() const;
   std::optional<eval::DepthMetrics> best_;
-  FILE* csv_ = nullptr;
+  LogFile csv_;
+  int64_t skipped_steps_ = 0;
+  std::string last_checkpoint_;  // the newest periodic checkpoint written by this run ("" = none yet)
+  void check_training_data();
 };
 
 }  // namespace mondi::train

@@ -99,7 +99,8 @@ Dataset::Dataset(DatasetConfig config) : config_(std::move(config)) {
     if (a.ground_truth.file.empty() != b.ground_truth.file.empty() || a.pose.file.empty() != b.pose.file.empty())
       throw std::runtime_error("dataset: streams 0 and 1 must both have (or both lack) ground-truth and pose lists");
   }
-  n_ = int64_t(streams_[0].image.size());
+  index_.resize(streams_[0].image.size());
+  for (std::size_t i = 0; i < index_.size(); ++i) index_[i] = int64_t(i);
   if (config_.check_files_exist) {
     for (const auto& l : streams_) {
       std::vector<const PathList*> all = {&l.image, &l.sparse_depth, &l.intrinsics, &l.ground_truth,
@@ -113,15 +114,45 @@ Dataset::Dataset(DatasetConfig config) : config_(std::move(config)) {
   }
 }
 
+std::string Dataset::defect(int64_t i, int stream) const {
+  if (i < 0 || i >= size() || stream < 0 || stream >= int(streams_.size()))
+    throw std::out_of_range("dataset: sample " + std::to_string(i) + " / stream " + std::to_string(stream) + " out of range");
+  const Lists& l = streams_[std::size_t(stream)];
+  i = index_[std::size_t(i)];
+  auto all_zero = [](const Tensor& t) {
+    const float* p = t.data<float>();
+    for (int64_t k = 0; k < t.numel(); ++k)
+      if (p[k] > 0) return false;
+    return true;
+  };
+  Tensor z = at_line(l.sparse_depth, i, [](const std::string& p) { return read_depth(p); });
+  if (all_zero(z)) return l.sparse_depth.where(std::size_t(i)) + ": sparse depth map " + l.sparse_depth.paths[std::size_t(i)] + " has no points";
+  for (const auto& t : l.teachers) {
+    Tensor m = at_line(t, i, [](const std::string& p) { return read_depth(p); });
+    if (all_zero(m)) return t.where(std::size_t(i)) + ": teacher map " + t.paths[std::size_t(i)] + " is all zero (the teacher produced nothing)";
+  }
+  return {};
+}
+
+void Dataset::exclude(const std::vector<int64_t>& samples) {
+  std::vector<char> drop(index_.size(), 0);
+  for (int64_t s : samples) drop.at(std::size_t(s)) = 1;
+  std::vector<int64_t> kept;
+  for (std::size_t i = 0; i < index_.size(); ++i)
+    if (!drop[i]) kept.push_back(index_[i]);
+  index_ = std::move(kept);
+}
+
 Sample Dataset::load(int64_t i, int stream) const {
-  if (i < 0 || i >= n_) throw std::out_of_range("dataset: sample " + std::to_string(i) + " out of range [0, " +
-                                                std::to_string(n_) + ")");
+  if (i < 0 || i >= size()) throw std::out_of_range("dataset: sample " + std::to_string(i) + " out of range [0, " +
+                                                    std::to_string(size()) + ")");
   if (stream < 0 || stream >= int(streams_.size()))
     throw std::invalid_argument("dataset: stream " + std::to_string(stream) + " requested but the dataset has " +
                                 std::to_string(streams_.size()));
   const Lists& l = streams_[std::size_t(stream)];
   Sample s;
   s.index = i;
+  i = index_[std::size_t(i)];
   s.stream = stream;
   s.image_path = l.image.paths[std::size_t(i)];
   if (config_.triplets) {

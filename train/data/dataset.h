@@ -43,7 +43,7 @@ class Dataset {
   // lengths, the same teacher count in both streams. Throws std::runtime_error naming the list file.
   explicit Dataset(DatasetConfig config);
 
-  int64_t size() const { return n_; }
+  int64_t size() const { return int64_t(index_.size()); }  // samples in use (after exclude())
   bool stereo() const { return streams_.size() == 2; }
   int n_teachers() const { return int(streams_[0].teachers.size()); }
   bool has_ground_truth() const { return !streams_[0].ground_truth.empty(); }
@@ -54,6 +54,15 @@ class Dataset {
   // Errors name the file and its list line; sizes of all maps must match I_t.
   Sample load(int64_t i, int stream = 0) const;
 
+  // Why sample i of `stream` cannot train a student, or "" when it can: its sparse map has no point,
+  // or one of its teacher maps is all zero (a teacher that produced nothing). Reads only those maps;
+  // the message names the file and its list line.
+  std::string defect(int64_t i, int stream = 0) const;
+  // Drops the given samples (indices as size() counts them now); the rest keep their order.
+  void exclude(const std::vector<int64_t>& samples);
+  // The list entry (0-based line order of the lists) that sample i is read from.
+  int64_t list_index(int64_t i) const { return index_.at(std::size_t(i)); }
+
  private:
   struct Lists {
     PathList image, sparse_depth, validity_map, ground_truth, intrinsics, focal_length_baseline, pose;
@@ -62,7 +71,7 @@ class Dataset {
   Lists read_stream(const StreamLists& s, const char* name);
   DatasetConfig config_;
   std::vector<Lists> streams_;
-  int64_t n_ = 0;
+  std::vector<int64_t> index_;  // sample i is entry index_[i] of every list
 };
 
 }  // namespace mondi::data

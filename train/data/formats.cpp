@@ -153,20 +153,22 @@ Mat3 read_intrinsics(const std::string& path) {
   if (v.size() != 9)
     throw std::runtime_error(path + ": intrinsics must hold 9 numbers (3x3), found " + std::to_string(v.size()));
   Mat3 K;
-  for (int i = 0; i < 9; ++i) {
-    if (!std::isfinite(v[i])) throw std::runtime_error(path + ": intrinsics hold a non-finite value");
-    K[i] = v[i];
-  }
+  for (int i = 0; i < 9; ++i) K[i] = v[i];
+  check_pinhole(K, path);
+  return K;
+}
+
+void check_pinhole(const Mat3& K, const std::string& what) {
+  for (double x : K)
+    if (!std::isfinite(x)) throw std::runtime_error(what + ": intrinsics hold a non-finite value");
   if (!(K[0] > 0) || !(K[4] > 0))
-    throw std::runtime_error(path + ": intrinsics have a non-positive focal length (fx=" + fmt(K[0]) +
+    throw std::runtime_error(what + ": intrinsics have a non-positive focal length (fx=" + fmt(K[0]) +
                              ", fy=" + fmt(K[4]) + ")");
-  // A pinhole K is upper triangular with K[2][2] = 1, so det K = fx·fy > 0: anything else is singular
-  // or not an intrinsics matrix.
+  // Upper triangular with K[2][2] = 1, so det K = fx·fy > 0; anything else is singular or not a K.
   if (K[3] != 0 || K[6] != 0 || K[7] != 0 || K[8] != 1)
-    throw std::runtime_error(path + ": intrinsics must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] (found rows 2-3: " +
+    throw std::runtime_error(what + ": intrinsics must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] (found rows 2-3: " +
                              fmt(K[3]) + " " + fmt(K[4]) + " " + fmt(K[5]) + " / " + fmt(K[6]) + " " + fmt(K[7]) + " " +
                              fmt(K[8]) + ")");
-  return K;
 }
 
 void write_intrinsics_npy(const std::string& path, const Mat3& K) {

@@ -33,6 +33,9 @@ Tensor read_validity(const std::string& path);                   // [H][W] in {0
 void write_validity(const std::string& path, const Tensor& validity);  // {0, 256}
 Tensor validity_from_depth(const Tensor& depth);                 // 1[z > 0]
 
+// Throws naming `what` unless K is a pinhole matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with finite
+// entries and fx, fy > 0 (so det K = fx·fy > 0: never singular).
+void check_pinhole(const Mat3& K, const std::string& what);
 Mat3 read_intrinsics(const std::string& path);  // .npy or text, by extension
 void write_intrinsics_npy(const std::string& path, const Mat3& K);  // float32 3x3, as the reference saves it
 void write_intrinsics_txt(const std::string& path, const Mat3& K);

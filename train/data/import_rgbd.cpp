@@ -49,9 +49,16 @@ std::vector<Stamped> read_stamped(const fs::path& file, std::size_t min_fields) 
     } catch (const std::exception&) {
       throw import_error(file.string() + ":" + std::to_string(n) + ": bad timestamp '" + s.fields[0] + "'");
     }
+    if (!std::isfinite(s.t)) throw import_error(file.string() + ":" + std::to_string(n) + ": bad timestamp '" + s.fields[0] + "'");
+    // Pairing by nearest timestamp is only meaningful for a strictly increasing time line: a repeated
+    // or backwards stamp would silently pair images with the wrong depth.
+    if (!out.empty() && !(s.t > out.back().t))
+      throw import_error(file.string() + ":" + std::to_string(n) + ": timestamp " + s.fields[0] +
+                         (s.t == out.back().t ? " repeats" : " goes backwards from") + " line " +
+                         std::to_string(out.back().line) + " (" + out.back().fields[0] +
+                         "); timestamps must increase strictly");
     out.push_back(std::move(s));
   }
-  std::stable_sort(out.begin(), out.end(), [](const Stamped& a, const Stamped& b) { return a.t < b.t; });
   return out;
 }
 
@@ -146,7 +153,7 @@ RgbdSequence scan_numbered(const fs::path& dir, bool sun3d) {
     if (s.frames[i].id == s.frames[i - 1].id)
       throw import_error(dir.string() + ": two frames with number " + std::to_string(s.frames[i].id) + " (" +
                          s.frames[i - 1].color + ", " + s.frames[i].color + ")");
-  s.depth_scale = sun3d ? 1000 : 5000;
+  s.depth_scale = sun3d ? 1000 : 0;  // the plain layout does not record its unit
   return s;
 }
 
@@ -157,6 +164,17 @@ Tensor read_raw_depth(const std::string& path, double scale) {
   float* v = d.data<float>();
   for (int64_t i = 0; i < d.numel(); ++i) v[i] = float(std::floor(double(v[i]) * 256.0) / 256.0);  // storage grid
   return d;
+}
+
+// Median of the positive values of a depth map (0 when it has none).
+double median_valid(const Tensor& d) {
+  std::vector<float> v;
+  const float* p = d.data<float>();
+  for (int64_t i = 0; i < d.numel(); ++i)
+    if (p[i] > 0) v.push_back(p[i]);
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+  return v[v.size() / 2];
 }
 
 }  // namespace
@@ -190,12 +208,21 @@ RgbdSequence scan_rgbd_folder(const ImportOptions& o) {
   if (o.K) s.K = *o.K;
   else if (fs::exists(dir / "camera-intrinsics.txt")) s.K = read_intrinsics((dir / "camera-intrinsics.txt").string());
   else throw import_error(o.input + ": no camera-intrinsics.txt; give the intrinsics (--fx --fy --cx --cy or --intrinsics)");
+  check_pinhole(s.K, o.input + " intrinsics");
+  if (!(s.depth_scale > 0))
+    throw import_error(o.input + ": the plain layout does not record its depth unit; give --depth_scale (raw value per "
+                       "metre: 1000 for millimetres, 5000 for TUM's fifth-millimetres)");
   return s;
 }
 
 ImportResult import_rgbd(const ImportOptions& o) {
   if (o.output.empty()) throw import_error("no output folder given");
   if (o.delta < 1) throw import_error("--delta must be >= 1");
+  if (o.n_points < 0) throw import_error("--n_points must be >= 0");
+  if (o.n_points == 0 && !(o.density > 0 && o.density <= 1))
+    throw import_error("--density must be in (0, 1] (got " + std::to_string(o.density) + ")");
+  if (!(o.depth_scale >= 0) || !std::isfinite(o.depth_scale))
+    throw import_error("--depth_scale must be > 0, or 0 for the layout's default (got " + std::to_string(o.depth_scale) + ")");
   if (o.singles != "unpaired" && o.singles != "all" && o.singles != "none")
     throw import_error("--singles must be unpaired, all or none (got '" + o.singles + "')");
   ImportResult res;
@@ -219,6 +246,7 @@ ImportResult import_rgbd(const ImportOptions& o) {
   std::vector<std::string> tr_img, tr_sz, tr_val, tr_gt, tr_K, tr_pose, te_img, te_sz, te_val, te_gt, te_K;
   bool all_triplets_posed = true;
   int64_t H = -1, W = -1;
+  std::vector<double> frame_medians;
   for (const RgbdFrame& f : seq.frames) {
     Tensor image = read_image(f.color);
     Tensor gt = read_raw_depth(f.depth, seq.depth_scale);
@@ -229,8 +257,12 @@ ImportResult import_rgbd(const ImportOptions& o) {
     if (image.dim(0) != H || image.dim(1) != W)
       throw import_error(f.color + ": frame size differs from the first frame of the sequence");
     const int n = o.n_points > 0 ? o.n_points : int(std::lround(o.density * double(H * W)));
+    frame_medians.push_back(median_valid(gt));
     Tensor sparse = corner_sparse_depth(image, gt, n, o.min_distance);
-    for (double v : sparse.to_vector()) res.n_points_total += v > 0;
+    int64_t points = 0;
+    for (double v : sparse.to_vector()) points += v > 0;
+    if (points == 0) ++res.n_frames_without_points;
+    res.n_points_total += points;
     const std::string fn = f.name + ".png";
     write_depth((base / "sparse_depth" / fn).string(), sparse);
     write_validity((base / "validity_map" / fn).string(), validity_from_depth(sparse));
@@ -268,6 +300,22 @@ ImportResult import_rgbd(const ImportOptions& o) {
       ++res.n_singles;
     }
   }
+  // RGB-D cameras see roughly 0.3–10 m; a median far outside says the depth unit is wrong.
+  std::vector<double> med;
+  for (double m : frame_medians)
+    if (m > 0) med.push_back(m);
+  if (!med.empty()) {
+    std::nth_element(med.begin(), med.begin() + std::ptrdiff_t(med.size() / 2), med.end());
+    res.median_depth = med[med.size() / 2];
+    if (res.median_depth < 0.3 || res.median_depth > 10)
+      res.warnings.push_back("median depth " + std::to_string(res.median_depth) + " m at depth scale " +
+                             std::to_string(seq.depth_scale) +
+                             " per metre is implausible for an RGB-D camera; check --depth_scale");
+  } else {
+    res.warnings.push_back("no frame has any valid depth");
+  }
+  if (res.n_frames_without_points > 0)
+    res.warnings.push_back(std::to_string(res.n_frames_without_points) + " frame(s) got no sparse point");
   auto list = [&](const std::string& file, const std::vector<std::string>& v) {
     if (v.empty()) return;
     write_path_list((root / file).string(), v);

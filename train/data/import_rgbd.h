@@ -60,6 +60,9 @@ struct ImportResult {
   int64_t n_triplets = 0, n_singles = 0, n_points_total = 0;
   bool wrote_poses = false;
   std::vector<std::string> lists;  // list files written
+  int64_t n_frames_without_points = 0;
+  double median_depth = 0;             // median over frames of each frame's median valid depth (m)
+  std::vector<std::string> warnings;   // implausible depth unit, frames without points
 };
 
 ImportResult import_rgbd(const ImportOptions& options);

@@ -14,6 +14,7 @@
 
 #include "engine/colormap.h"
 #include "engine/npy.h"
+#include "engine/file_writer.h"
 #include "engine/png.h"
 #include "train/synth/sequence.h"
 
@@ -76,12 +77,7 @@ Tensor k_tensor(const Intrinsics& K) {
   return Tensor::from({3, 3}, std::vector<double>{K.fx, 0, K.cx, 0, K.fy, K.cy, 0, 0, 1});
 }
 
-void write_text(const fs::path& path, const std::string& text) {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error("cannot write " + path.string());
-  f << text;
-  if (!f) throw std::runtime_error("error writing " + path.string());
-}
+void write_text(const fs::path& path, const std::string& text) { write_file_atomic(path.string(), text); }
 
 std::string matrix_text(const Rigid& T) {
   char buf[128];
