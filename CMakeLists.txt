@@ -13,6 +13,7 @@ endif()
 option(MONDI_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(MONDI_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
 option(MONDI_BUILD_TESTS "Build the doctest suite in tests/" ON)
+option(MONDI_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (the CI sanitizer job)" OFF)
 
 # No -ffast-math / -Ofast anywhere: results must be reproducible and IEEE-exact.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
@@ -20,6 +21,11 @@ set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -ffp-contract=off)
 if(MONDI_NATIVE)
   add_compile_options(-march=native)
+endif()
+if(MONDI_SANITIZE)
+  # Any undefined behaviour aborts the test that hit it instead of printing and carrying on.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -19,8 +19,10 @@ foreach(src ${test_srcs})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
 endforeach()
 
-# test_cli drives the built `mondi` binary the way a user does.
-if(TARGET mondi AND TARGET test_cli)
-  add_dependencies(test_cli mondi)
-  target_compile_definitions(test_cli PRIVATE MONDI_BIN="$<TARGET_FILE:mondi>")
-endif()
+# These drive the built `mondi` binary the way a user does (tests/cli_fixture.h).
+foreach(name test_cli test_robustness)
+  if(TARGET mondi AND TARGET ${name})
+    add_dependencies(${name} mondi)
+    target_compile_definitions(${name} PRIVATE MONDI_BIN="$<TARGET_FILE:mondi>")
+  endif()
+endforeach()

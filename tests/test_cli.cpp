@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_fixture.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
 #include "train/data/path_list.h"
@@ -24,101 +25,7 @@
 using namespace mondi;
 namespace fs = std::filesystem;
 
-namespace {
-
-struct Result {
-  int code = -1;
-  std::string out;  // stdout and stderr, interleaved
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string("'") + MONDI_BIN + "' " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
-  return r;
-}
-
-// Runs a command that must succeed; on failure the test prints its output.
-std::string ok(const std::string& args) {
-  Result r = run(args);
-  INFO("mondi " << args << "\n" << r.out);
-  REQUIRE(r.code == 0);
-  return r.out;
-}
-
-int count_lines(const fs::path& f) {
-  std::ifstream in(f);
-  int n = 0;
-  for (std::string l; std::getline(in, l);) n += !l.empty();
-  return n;
-}
-
-// A per-process folder, removed at exit unless MONDI_KEEP_TEST_FILES is set (to look at the outputs).
-struct WorkDir {
-  fs::path path = fs::temp_directory_path() / ("mondi_test_cli_" + std::to_string(::getpid()));
-  WorkDir() {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~WorkDir() {
-    std::error_code ec;
-    if (!std::getenv("MONDI_KEEP_TEST_FILES")) fs::remove_all(path, ec);
-  }
-};
-
-const fs::path& work() {
-  static const WorkDir w;
-  return w.path;
-}
-
-// VOID-style: 6 training triplets at 64x96 with 60 points; teachers from a nested 30-point subset.
-const fs::path& void_set() {
-  static const fs::path d = [] {
-    const fs::path d = work() / "void";
-    ok("synth --output_path " + d.string() +
-       " --seed 4 --n_train 6 --n_val 2 --n_test 2 --height 64 --width 96 --n_points 30 60 "
-       "--samples_per_sequence 3 --quiet");
-    for (const char* split : {"training/void/void_train", "testing/void/void_test"}) {
-      const std::string s = (d / split).string();
-      ok("teachers --method nearest geodesic --image_path " + s + "_image_30.txt --sparse_depth_path " + s +
-         "_sparse_depth_30.txt --intrinsics_path " + s + "_intrinsics_30.txt --output_path " + s + "_teachers" +
-         " --output_list_prefix " + s + "_teacher_output_60");
-    }
-    return d;
-  }();
-  return d;
-}
-
-std::string void_train_flags(const fs::path& out) {
-  const std::string tr = (void_set() / "training/void/void_train").string();
-  const std::string va = (void_set() / "validation/void/void_val").string();
-  return "--train_image0_path " + tr + "_image_60.txt --train_sparse_depth0_path " + tr +
-         "_sparse_depth_60.txt --train_intrinsics0_path " + tr + "_intrinsics_60.txt --train_pose0_path " + tr +
-         "_pose_60.txt --use_given_pose --train_teacher_output0_paths " + tr + "_teacher_output_60-nearest.txt " + tr +
-         "_teacher_output_60-geodesic.txt --val_image_path " + va + "_image_60.txt --val_sparse_depth_path " + va +
-         "_sparse_depth_60.txt --val_intrinsics_path " + va + "_intrinsics_60.txt --val_ground_truth_path " + va +
-         "_ground_truth_60.txt --n_height 64 --n_width 96 --n_batch 2 --min_pool_sizes_sparse_to_dense_pool 5 7 "
-         "--max_pool_sizes_sparse_to_dense_pool 9 --seed 2 --checkpoint_path " +
-         out.string();
-}
-
-// A 4-step monitored-distillation run on the VOID-style set (trained once, shared by the test cases).
-const fs::path& void_run() {
-  static const fs::path run_dir = [] {
-    const fs::path r = work() / "run_void";
-    ok("train " + void_train_flags(r) + " --max_steps 4 --n_checkpoint 2 --n_summary 4 --quiet");
-    return r;
-  }();
-  return run_dir;
-}
-
-}  // namespace
+using namespace mondi::cli_test;
 
 TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with error maps, infer") {
   const fs::path& run_dir = void_run();

@@ -177,7 +177,10 @@ int run(const std::vector<std::string>& args) {
     double lo = 1e300, hi = -1e300;
     for (int64_t j = 0; j < H * W; ++j) lo = std::min(lo, double(depth.data<float>()[j])), hi = std::max(hi, double(depth.data<float>()[j]));
     const fs::path stem_path = fs::path(output_dir) / stems[i];
-    fs::create_directories(stem_path.parent_path());
+    if (stem_path.parent_path() != fs::path(output_dir)) {
+      fs::create_directories(stem_path.parent_path());
+      remove_stale_temps(stem_path.parent_path().string());
+    }
     const std::string stem = stem_path.string();
     write_depth_png(stem + "_depth.png", depth);
     if (write_npy) mondi::save_npy(stem + "_depth.npy", depth);

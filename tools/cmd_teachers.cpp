@@ -3,10 +3,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "engine/file_writer.h"
 #include "engine/autograd.h"
 #include "model/depth_net_io.h"
 #include "model/teachers/teacher.h"
@@ -155,6 +157,7 @@ int run(const std::vector<std::string>& args) {
   }
   const std::vector<std::string> rel = teachers::teacher_output_names(sparse.paths);
   std::map<std::string, std::vector<std::string>> written;
+  std::set<std::string> cleaned;
   train::Progress progress("teachers", int64_t(sparse.size()));
   for (std::size_t i = 0; i < sparse.size(); ++i) {
     Tensor z = data::read_depth(sparse.paths[i]), image, K;
@@ -169,7 +172,11 @@ int run(const std::vector<std::string>& args) {
         const std::string out = data::resolve_path(root, entry);
         written[t->name].push_back(entry);
         if (skip_existing && fs::exists(out)) continue;
-        fs::create_directories(fs::path(out).parent_path());
+        const std::string folder = fs::path(out).parent_path().string();
+        if (cleaned.insert(folder).second) {
+          fs::create_directories(folder);
+          remove_stale_temps(folder);  // left by an interrupted earlier run
+        }
         teachers::save_teacher_map(out, t->run(z, t->needs_image ? image : Tensor(), K));
       }
     } catch (const std::exception& e) {

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <filesystem>
 #include <stdexcept>
 
@@ -56,6 +58,9 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
 
   train_ds_ = std::make_unique<data::Dataset>(cfg_.train_data);
   if (cfg_.check_data) check_training_data();
+  // Fault injection for the tests of the non-finite path: MONDI_TEST_POISON_STEP=<n> makes one
+  // weight gradient NaN at step n.
+  if (const char* v = std::getenv("MONDI_TEST_POISON_STEP")) poison_step_ = std::strtoll(v, nullptr, 10);
   if (cfg_.ensemble.method != EnsembleMethod::None && train_ds_->n_teachers() == 0)
     throw std::invalid_argument(std::string("--ensemble_method ") + ensemble_method_name(cfg_.ensemble.method) +
                                 " needs teacher outputs (--train_teacher_output0_paths)");
@@ -171,6 +176,7 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
   depth_->params().zero_grad();
   if (pose_) pose_->params().zero_grad();
   backward(st.loss.total);
+  if (poison_step_ == step_ + 1) depth_->params().grads().data<float>()[0] = std::numeric_limits<float>::quiet_NaN();
   // No update from a non-finite loss or gradient: the weights stay those of the last good step.
   st.nonfinite = std::isfinite(st.loss.total_value) ? "" : "loss (" + std::to_string(st.loss.total_value) + ")";
   if (st.nonfinite.empty()) st.nonfinite = nonfinite_in(depth_->params().grads(), "depth-net gradient");
@@ -332,10 +338,6 @@ std::optional<ValidationResult> Trainer::run() {
   }
   LogFile val_log;
   auto checkpoint_and_validate = [&](bool final) {
-    last_checkpoint_ = (fs::path(cfg_.checkpoint_path) / ("checkpoint-" + std::to_string(step_) + ".mondi")).string();
-    save_checkpoint(last_checkpoint_);
-    save_checkpoint((fs::path(cfg_.checkpoint_path) / "last.mondi").string());
-    write_selection_stats();
     if (val_ds_ && (step_ >= cfg_.validation_start_step || final)) {
       ValidationResult v = validate();
       last_val = v;
@@ -365,6 +367,12 @@ std::optional<ValidationResult> Trainer::run() {
         std::fprintf(stderr, "\nvalidation step %lld: MAE %.2f RMSE %.2f iMAE %.2f iRMSE %.2f%s\n", (long long)step_,
                      m.mae, m.rmse, m.imae, m.irmse, is_best ? " (best)" : "");
     }
+    // After the validation, so a checkpoint carries the best metrics up to and including its own step
+    // and a resume from it takes the same "best" decisions as the uninterrupted run.
+    last_checkpoint_ = (fs::path(cfg_.checkpoint_path) / ("checkpoint-" + std::to_string(step_) + ".mondi")).string();
+    save_checkpoint(last_checkpoint_);
+    save_checkpoint((fs::path(cfg_.checkpoint_path) / "last.mondi").string());
+    write_selection_stats();
   };
 
   while (step_ < total) {

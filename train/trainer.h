@@ -121,6 +121,7 @@ class Trainer {
   std::optional<eval::DepthMetrics> best_;
   LogFile csv_;
   int64_t skipped_steps_ = 0;
+  int64_t poison_step_ = -1;
   std::string last_checkpoint_;  // the newest periodic checkpoint written by this run ("" = none yet)
   void check_training_data();
 };

@@ -3,12 +3,21 @@
 //   tensors: depth.<param>, pose.<param> (incl. batch-norm statistics), adam_depth.{m,v}, adam_pose.{m,v}
 // Data order, augmentation and teacher draws are pure functions of (seed, step), so these are all
 // that a bit-exact resume needs.
+#include <cstdio>
 #include <stdexcept>
 
 #include "model/checkpoint.h"
 #include "train/trainer.h"
 
 namespace mondi::train {
+namespace {
+// Round-trips exactly (17 significant digits), so a resumed run compares against the same value.
+std::string exact(double x) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", x);
+  return buf;
+}
+}  // namespace
 
 void Trainer::save_checkpoint(const std::string& path) const {
   model::Checkpoint c;
@@ -32,10 +41,10 @@ void Trainer::save_checkpoint(const std::string& path) const {
     c.add("stats.depth_bin_wins", w);
   }
   if (best_) {
-    c.meta["best.mae"] = std::to_string(best_->mae);
-    c.meta["best.rmse"] = std::to_string(best_->rmse);
-    c.meta["best.imae"] = std::to_string(best_->imae);
-    c.meta["best.irmse"] = std::to_string(best_->irmse);
+    c.meta["best.mae"] = exact(best_->mae);
+    c.meta["best.rmse"] = exact(best_->rmse);
+    c.meta["best.imae"] = exact(best_->imae);
+    c.meta["best.irmse"] = exact(best_->irmse);
   }
   model::save_checkpoint(path, c);
 }

@@ -108,6 +108,14 @@ std::vector<std::string> teacher_output_names(const std::vector<std::string>& sp
   return out;
 }
 
-void save_teacher_map(const std::string& path, const Tensor& depth_hw) { write_depth_png(path, depth_hw, 256.0); }
+void save_teacher_map(const std::string& path, const Tensor& depth_hw) {
+  // A PNG has no NaN: writing one would turn a failed teacher into silent zeros ("no prediction").
+  const std::vector<double> v = depth_hw.to_vector();
+  int64_t bad = 0, positive = 0;
+  for (double x : v) bad += !std::isfinite(x), positive += x > 0;
+  if (bad) throw std::runtime_error(path + ": teacher prediction holds " + std::to_string(bad) + " non-finite value(s)");
+  if (!positive) throw std::runtime_error(path + ": teacher prediction is all zero or negative");
+  write_depth_png(path, depth_hw, 256.0);
+}
 
 }  // namespace mondi::teachers
