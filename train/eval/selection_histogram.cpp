@@ -2,18 +2,23 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
+#include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 
 #include "engine/colormap.h"
+#include "engine/file_reader.h"
 #include "engine/png.h"
 
 namespace mondi::eval {
 
 SelectionStats read_selection_stats(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw std::runtime_error("selection stats " + path + ": cannot open file");
+  const std::string text = read_file_bytes(path, uint64_t(1) << 24, "selection stats");
+  auto fail = [&](int line, const std::string& what) -> std::runtime_error {
+    return std::runtime_error("selection stats " + path + ":" + std::to_string(line) + ": " + what);
+  };
+  std::stringstream f(text);
   std::string line;
   if (!std::getline(f, line) || line.rfind("depth_min_m,depth_max_m", 0) != 0)
     throw std::runtime_error("selection stats " + path + ": not a selection_stats.csv written by mondi train");
@@ -21,18 +26,30 @@ SelectionStats read_selection_stats(const std::string& path) {
   int lineno = 1;
   while (std::getline(f, line)) {
     ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     std::stringstream ss(line);
     std::string cell;
     std::vector<std::string> cells;
     while (std::getline(ss, cell, ',')) cells.push_back(cell);
-    if (cells.size() < 3) throw std::runtime_error("selection stats " + path + ": line " + std::to_string(lineno) + " is malformed");
-    s.bin_lo.push_back(std::stod(cells[0]));
-    s.bin_hi.push_back(std::stod(cells[1]));
+    if (cells.size() < 3 || cells.size() > 2 + 1024) throw fail(lineno, "malformed row");
+    auto number = [&](const std::string& c) {
+      char* end = nullptr;
+      const double v = std::strtod(c.c_str(), &end);
+      if (c.empty() || *end || !std::isfinite(v)) throw fail(lineno, "not a number: '" + c + "'");
+      return v;
+    };
+    s.bin_lo.push_back(number(cells[0]));
+    s.bin_hi.push_back(number(cells[1]));
     std::vector<int64_t> c;
-    for (size_t i = 2; i < cells.size(); ++i) c.push_back(std::stoll(cells[i]));
-    if (!s.counts.empty() && c.size() != s.counts[0].size())
-      throw std::runtime_error("selection stats " + path + ": line " + std::to_string(lineno) + " has a different teacher count");
+    for (size_t i = 2; i < cells.size(); ++i) {
+      const double v = number(cells[i]);
+      // Counts are pixel counts: whole, non-negative, and small enough that their sums stay exact.
+      if (v < 0 || v != std::floor(v) || v > 9007199254740992.0) throw fail(lineno, "bad pixel count '" + cells[i] + "'");
+      c.push_back(int64_t(v));
+    }
+    if (!s.counts.empty() && c.size() != s.counts[0].size()) throw fail(lineno, "has a different teacher count");
+    if (s.counts.size() == 4096) throw fail(lineno, "too many rows");
     s.counts.push_back(c);
   }
   return s;
