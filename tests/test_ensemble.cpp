@@ -154,9 +154,17 @@ TEST_CASE("selection recovers the truth from teachers with disjoint errors; the 
     zz.data<float>()[p] = gt.data<float>()[p];
     zz.data<float>()[q] = gt.data<float>()[q] + 0.1f;
     vv.data<float>()[p] = vv.data<float>()[q] = 1;
+    // The released code overwrites only in its mondi branch: a baseline keeps d̄ unless asked.
+    EnsembleResult plain = select_teachers(o, It, teachers, views, K, zz, vv, 1, 0);
+    CHECK(plain.distilled.data<float>()[q] == teachers[1].data<float>()[q]);
+    o.overwrite_all_methods = true;
     EnsembleResult ro = select_teachers(o, It, teachers, views, K, zz, vv, 1, 0);
     CHECK(ro.distilled.data<float>()[q] == zz.data<float>()[q]);
     CHECK(ro.distilled.data<float>()[p] == teachers[1].data<float>()[p]);
+    // The selecting method overwrites by default.
+    EnsembleConfig m;  // mondi, default δ = 0.3 m
+    EnsembleResult rm = select_teachers(m, It, teachers, views, K, zz, vv, 1, 0);
+    CHECK(rm.distilled.data<float>()[q] == zz.data<float>()[q]);
   }
   CHECK_THROWS_WITH_AS(parse_ensemble_method("best"), doctest::Contains("--ensemble_method"), std::invalid_argument);
 }

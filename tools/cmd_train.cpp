@@ -19,14 +19,19 @@ constexpr int kMaxThreads = 1024;
 const char* kDescription =
     "Trains the Monitored Distillation student (or KBNet) from a blind ensemble of teachers.\n"
     "\n"
-    "Defaults reproduce the released code (reference-spec §3-§5, the VOID script), because that code\n"
-    "produced the published numbers: alpha 1.0, w_smoothness 0, per-pixel MIN over views of\n"
-    "sum_ch clamp((1-SSIM)/2), relative sparse deviation on the 3x3 min-dilated map, l_md normalised by\n"
-    "sum Q per image, the 0.3 m sparse overwrite and the epoch-10 warm-up. --paper_variants switches all\n"
-    "of these to the paper's equations (alpha 0.1 for VOID, w_smoothness 0.1, mean over views of 1-SSIM,\n"
-    "absolute k x k sparse deviation, l_md over all pixels). Two reference defects are corrected by default\n"
-    "and available as flags: --reference_intrinsics_bug (KB levels 2/3 use half-resolution K) and\n"
-    "--stale_validity (validity map not updated after point removal).\n"
+    "Defaults reproduce the released code (see docs/reference-behaviour.md), because that code produced\n"
+    "the published numbers: alpha 1.0, w_smoothness 0, per-pixel MIN over views of sum_ch\n"
+    "clamp((1-SSIM)/2) for selection and for l_st, relative sparse deviation on the 3x3 min-dilated map,\n"
+    "l_md normalised by sum Q per image, the 0.3 m sparse overwrite for the selecting methods only (mondi,\n"
+    "mondi_no_beta; --ensemble_overwrite_all_methods extends it to the baselines), and temporal views in\n"
+    "selection from epoch 10 (--epoch_pose_for_ensemble; before it one random teacher per batch). These\n"
+    "two hold with --use_given_pose too: given poses and the warm-up are separate choices.\n"
+    "--paper_variants switches exactly these to the paper's equations: alpha 0.1 for VOID, w_smoothness\n"
+    "0.1, mean over views, 1-SSIM for selection (--ensemble_residual) and for l_st (--structure_score),\n"
+    "absolute k x k sparse deviation, l_md over all pixels. It changes neither the overwrite nor the\n"
+    "warm-up. Two reference defects are corrected by default and available as flags:\n"
+    "--reference_intrinsics_bug (KB levels 2/3 use half-resolution K) and --stale_validity (validity map\n"
+    "not updated after point removal).\n"
     "\n"
     "Outputs in --checkpoint_path: train_log.csv (every loss term, mean Q, teacher win fractions, learning\n"
     "rates, timing, skipped = 1 for a step whose update was skipped), validation.csv, checkpoint-<step>.mondi,\n"
@@ -135,12 +140,20 @@ int run(const std::vector<std::string>& args) {
   f.add_double("--w_weight_decay_depth", "Adam weight decay of the depth net", &wd_depth, 0, mondi::cli::between(0, 1));
   f.add_double("--w_weight_decay_pose", "Adam weight decay of the pose net", &wd_pose, 0, mondi::cli::between(0, 1));
   f.add_string("--loss_func_ensemble_depth", "l1, l2 or smoothl1", &loss_func, "l1");
-  f.add_int("--epoch_pose_for_ensemble", "epoch from which temporal views enter teacher selection", &epoch_pose, 10, mondi::cli::between(0, 1e6));
+  f.add_int("--epoch_pose_for_ensemble", "1-based epoch from which temporal views enter teacher selection (1 = no warm-up)", &epoch_pose, 10, mondi::cli::between(0, 1e6));
   f.add_string("--ensemble_method", "mondi, mondi_no_beta, mean, median, random, single, none", &method, "mondi");
   f.add_int("--ensemble_teacher", "teacher index for --ensemble_method single", &single_teacher, 0, mondi::cli::between(0, 1023));
   f.add_double("--ensemble_overwrite_delta", "sparse overwrite threshold in metres (0 disables)", &delta, 0.3, mondi::cli::between(0, 1e3));
   f.add_string("--ensemble_view_combine", "min (code) or mean (paper) over views", &combine, "");
-  f.add_string("--ensemble_residual", "reference (sum clamp((1-SSIM)/2)) or paper (1-SSIM)", &residual, "");
+  f.add_string("--ensemble_residual", "selection residual: reference (sum clamp((1-SSIM)/2)) or paper (1-SSIM)",
+               &residual, "");
+  std::string structure_score;
+  f.add_string("--structure_score", "l_st residual: reference (sum clamp((1-SSIM)/2)) or paper (1-SSIM)",
+               &structure_score, "");
+  bool overwrite_all;
+  f.add_bool("--ensemble_overwrite_all_methods",
+             "apply the sparse overwrite to mean, median, random and single too (the released code: mondi only)",
+             &overwrite_all, false);
   f.add_string("--ensemble_sparse_deviation", "relative_dilated (code) or absolute_window (paper)", &deviation, "");
   f.add_string("--distill_normalization", "per_image_sum_q (code) or all_pixels (paper)", &norm, "");
   f.add_bool("--paper_variants", "use the paper's equations wherever paper and code disagree", &paper, false);
@@ -277,9 +290,11 @@ int run(const std::vector<std::string>& args) {
   };
   c.ensemble.combine = pick(combine, "--ensemble_view_combine", "min", "mean") ? train::ViewCombine::Mean
                                                                                  : train::ViewCombine::Min;
-  const bool paper_score = pick(residual, "--ensemble_residual", "reference", "paper");
-  c.ensemble.score = c.loss.score =
-      paper_score ? kernels::SsimScore::PaperOneMinusMean : kernels::SsimScore::ReferenceClampedSum;
+  c.ensemble.score = pick(residual, "--ensemble_residual", "reference", "paper") ? kernels::SsimScore::PaperOneMinusMean
+                                                                                   : kernels::SsimScore::ReferenceClampedSum;
+  c.loss.score = pick(structure_score, "--structure_score", "reference", "paper") ? kernels::SsimScore::PaperOneMinusMean
+                                                                                 : kernels::SsimScore::ReferenceClampedSum;
+  c.ensemble.overwrite_all_methods = overwrite_all;
   c.ensemble.deviation = pick(deviation, "--ensemble_sparse_deviation", "relative_dilated", "absolute_window")
                              ? train::SparseDeviation::AbsoluteWindow
                              : train::SparseDeviation::RelativeDilated;

@@ -37,7 +37,7 @@ MODEL=(--min_pool_sizes_sparse_to_dense_pool 5 7 9 11 13 --max_pool_sizes_sparse
   --n_height $H --n_width $W --n_batch $BATCH --learning_rates_depth 2e-4 --learning_schedule_depth 1000 --seed $SEED)
 TRAIN=(--train_image0_path ${TR}_image_$POINTS.txt --train_sparse_depth0_path ${TR}_sparse_depth_$POINTS.txt
   --train_intrinsics0_path ${TR}_intrinsics_$POINTS.txt --train_ground_truth0_path ${TR}_ground_truth_$POINTS.txt
-  --train_pose0_path ${TR}_pose_$POINTS.txt --use_given_pose
+  --train_pose0_path ${TR}_pose_$POINTS.txt --use_given_pose --epoch_pose_for_ensemble 1
   --val_image_path ${VA}_image_$POINTS.txt --val_sparse_depth_path ${VA}_sparse_depth_$POINTS.txt
   --val_intrinsics_path ${VA}_intrinsics_$POINTS.txt --val_ground_truth_path ${VA}_ground_truth_$POINTS.txt)
 

@@ -202,8 +202,9 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
   float* q = r.monitor.data<float>();
   float* u = r.unsup_weight.data<float>();
   const bool monitored = selects && cfg.lambda > 0;
+  const bool overwrite = cfg.overwrite_delta > 0 && (selects || cfg.overwrite_all_methods);
   for (int64_t p = 0; p < P; ++p) {
-    if (cfg.overwrite_delta > 0 && v[p] > 0 && std::abs(db[p] - z[p]) < cfg.overwrite_delta) db[p] = z[p];
+    if (overwrite && v[p] > 0 && std::abs(db[p] - z[p]) < cfg.overwrite_delta) db[p] = z[p];
     const float ind = db[p] > 0 ? 1.0f : 0.0f;
     q[p] = monitored ? ind * std::exp(-float(cfg.lambda) * eb[p]) : ind;
     u[p] = monitored ? 1.0f - q[p] : 1.0f;

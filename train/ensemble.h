@@ -8,7 +8,7 @@
 //                map z̃, mean over all pixels; the paper: Σ_{x∈Ω_z} Σ_{y∈N_k(x)} |d_i(y) − z(x)| / (k²|Ω_z|))
 //   β_i        = 1 − exp(−α Z_i)                   (per image and teacher; 1 for "mondi without β")
 //   E_i = β_i P_i,  idx(x) = argmin_i E_i(x) (first index wins ties),  d̄ = d_idx,  E = E_idx
-//   d̄(x) := z(x) where v(x) = 1 and |d̄ − z| < δ (0.3 m)
+//   d̄(x) := z(x) where v(x) = 1 and |d̄ − z| < δ (0.3 m)   (selecting methods only, as the released code)
 //   Q(x) = 1[d̄>0]·exp(−λE(x)),  unsupervised weight 1 − Q   (λ = 0: Q = 1[d̄>0], weight 1)
 // Before any view is available (the warm-up), one random teacher serves the whole batch with E ≡ 0.05.
 // Everything here is computed without gradient: d̄, Q and the weights are constants for backprop.
@@ -33,6 +33,9 @@ struct EnsembleConfig {
   double alpha = 1.0;             // w_sparse_select_ensemble (code's VOID value; paper 0.1, KITTI 0.001)
   double lambda = 0.1;            // w_ensemble_temperature
   double overwrite_delta = 0.3;   // metres; ≤ 0 disables the sparse overwrite
+  // The released code overwrites d̄ with z only for its selecting (mondi) method; the baselines (mean,
+  // median, random, single) get no sparse supervision from d̄. true extends the overwrite to them.
+  bool overwrite_all_methods = false;
   int dilate_kernel = 3;          // k of the sparse min-dilation / the paper's neighbourhood
   ViewCombine combine = ViewCombine::Min;
   kernels::SsimScore score = kernels::SsimScore::ReferenceClampedSum;

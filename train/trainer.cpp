@@ -159,7 +159,7 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
         v.fb.data<float>()[n] = b.focal_baseline.data<float>()[2 * n] * b.focal_baseline.data<float>()[2 * n + 1];
       views.push_back(v);
     }
-    if (cfg_.monocular && (epoch >= cfg_.epoch_pose_for_ensemble || cfg_.use_given_pose))
+    if (cfg_.monocular && epoch >= cfg_.epoch_pose_for_ensemble)
       for (auto& [src, pose] : temporal) {
         EnsembleView v;
         v.image = src;
