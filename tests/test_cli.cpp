@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -177,4 +178,28 @@ TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, c
     CHECK(r.code != 0);
     CHECK(r.out.find("zero.png") != std::string::npos);
   }
+}
+
+TEST_CASE("teachers: frames run in parallel and write the same bytes as one thread") {
+  const std::string s = (void_set() / "training/void/void_train").string();
+  auto teachers = [&](int threads) {
+    const fs::path out = work() / ("teachers_threads_" + std::to_string(threads));
+    const Result r = sh("env OMP_NUM_THREADS=" + std::to_string(threads) + " " + bin() +
+                        " teachers --method nearest ip_basic_vio geodesic harmonic --image_path " + s +
+                        "_image_30.txt --sparse_depth_path " + s + "_sparse_depth_30.txt --intrinsics_path " + s +
+                        "_intrinsics_30.txt --output_path " + out.string());
+    INFO(r.out);
+    REQUIRE(r.code == 0);
+    std::map<std::string, std::string> files;
+    for (auto& e : fs::recursive_directory_iterator(out))
+      if (e.is_regular_file() && e.path().extension() == ".png") {  // the lists name their own folder
+        std::ifstream f(e.path(), std::ios::binary);
+        files[fs::relative(e.path(), out).string()] =
+            std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      }
+    return files;
+  };
+  const auto one = teachers(1), two = teachers(2);
+  CHECK(one.size() == 4 * 6);  // 6 frames × 4 teachers
+  CHECK(one == two);
 }

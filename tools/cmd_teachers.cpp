@@ -1,5 +1,6 @@
 // `mondi teachers`: runs the classical teachers on every frame of a set of path lists and writes their
-// outputs in the reference layout (reference-spec §6.1, §6.3–§6.4), or checks existing teacher lists.
+// outputs in the reference layout (docs/reference-behaviour.md §Files, §VOID layout, §KITTI layout), or checks existing teacher lists.
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -156,34 +157,56 @@ int run(const std::vector<std::string>& args) {
     data::check_aligned(sparse, Ks);
   }
   const std::vector<std::string> rel = teachers::teacher_output_names(sparse.paths);
+  // Output names and folders first, in list order (folders created and cleaned once, sequentially).
   std::map<std::string, std::vector<std::string>> written;
+  std::vector<std::vector<std::string>> outputs(sparse.size());  // per frame, per teacher
   std::set<std::string> cleaned;
-  train::Progress progress("teachers", int64_t(sparse.size()));
-  for (std::size_t i = 0; i < sparse.size(); ++i) {
-    Tensor z = data::read_depth(sparse.paths[i]), image, K;
+  for (std::size_t i = 0; i < sparse.size(); ++i)
+    for (auto* t : run_list) {
+      const std::string entry = (fs::path(out_dir) / t->name / rel[i]).string();
+      const std::string out = data::resolve_path(root, entry);
+      written[t->name].push_back(entry);
+      outputs[i].push_back(out);
+      const std::string folder = fs::path(out).parent_path().string();
+      if (cleaned.insert(folder).second) {
+        fs::create_directories(folder);
+        remove_stale_temps(folder);  // left by an interrupted earlier run
+      }
+    }
+  // Frames in parallel: each frame is a pure function of its inputs, so the files are byte-identical
+  // for any thread count. The kernels inside a teacher then run on the calling thread alone.
+  // On a failure the frames after it are skipped; the error reported is the first failing frame's.
+  const int64_t n_frames = int64_t(sparse.size());
+  std::vector<std::string> errors(sparse.size());
+  std::atomic<int64_t> first_failed{n_frames}, done{0};
+  int64_t shown = 0;  // guarded by the critical section
+  train::Progress progress("teachers", n_frames);
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int64_t fi = 0; fi < n_frames; ++fi) {
+    if (fi > first_failed.load()) continue;
+    const std::size_t i = std::size_t(fi);
     try {
+      Tensor z = data::read_depth(sparse.paths[i]), image, K;
       if (!images.empty()) image = centre_frame(images.paths[i], z.dim(0), z.dim(1));
       if (!Ks.empty()) {
         data::Mat3 k = data::read_intrinsics(Ks.paths[i]);
         K = Tensor::from({3, 3}, std::vector<double>(k.begin(), k.end()));
       }
-      for (auto* t : run_list) {
-        const std::string entry = (fs::path(out_dir) / t->name / rel[i]).string();
-        const std::string out = data::resolve_path(root, entry);
-        written[t->name].push_back(entry);
-        if (skip_existing && fs::exists(out)) continue;
-        const std::string folder = fs::path(out).parent_path().string();
-        if (cleaned.insert(folder).second) {
-          fs::create_directories(folder);
-          remove_stale_temps(folder);  // left by an interrupted earlier run
-        }
-        teachers::save_teacher_map(out, t->run(z, t->needs_image ? image : Tensor(), K));
+      for (std::size_t m = 0; m < run_list.size(); ++m) {
+        const auto* t = run_list[m];
+        if (skip_existing && fs::exists(outputs[i][m])) continue;
+        teachers::save_teacher_map(outputs[i][m], t->run(z, t->needs_image ? image : Tensor(), K));
       }
     } catch (const std::exception& e) {
-      throw std::runtime_error(sparse.where(i) + " (" + sparse.paths[i] + "): " + e.what());
+      errors[i] = sparse.where(i) + " (" + sparse.paths[i] + "): " + e.what();
+      for (int64_t f = first_failed.load(); fi < f && !first_failed.compare_exchange_weak(f, fi);) {
+      }
     }
-    progress.update(int64_t(i) + 1);
+    const int64_t d = ++done;
+#pragma omp critical(mondi_teachers_progress)
+    if (d > shown) progress.update(shown = d);
   }
+  if (first_failed.load() < n_frames) throw std::runtime_error(errors[std::size_t(first_failed.load())]);
   progress.finish();
   for (auto* t : run_list) {
     std::string lf = list_prefix.empty() ? data::resolve_path(root, (fs::path(out_dir) / (t->name + ".txt")).string())
