@@ -20,8 +20,8 @@ const char* kDescription =
     "Trains the Monitored Distillation student (or KBNet) from a blind ensemble of teachers.\n"
     "\n"
     "Defaults reproduce the released code (see docs/reference-behaviour.md), because that code produced\n"
-    "the published numbers: alpha 1.0, w_smoothness 0, per-pixel MIN over views of sum_ch\n"
-    "clamp((1-SSIM)/2) for selection and for l_st, relative sparse deviation on the 3x3 min-dilated map,\n"
+    "the published numbers: alpha 1.0, w_smoothness 0, the residual sum_ch clamp((1-SSIM)/2) for\n"
+    "selection (per-pixel MIN over views) and for l_st, relative sparse deviation on the 3x3 min-dilated map,\n"
     "l_md normalised by sum Q per image, the 0.3 m sparse overwrite for the selecting methods only (mondi,\n"
     "mondi_no_beta; --ensemble_overwrite_all_methods extends it to the baselines), and temporal views in\n"
     "selection from epoch 10 (--epoch_pose_for_ensemble; before it one random teacher per batch). These\n"
@@ -112,7 +112,9 @@ int run(const std::vector<std::string>& args) {
 
   bool swap, stale, no_aug, mirror_cx;
   std::vector<double> remove_pts, bright, contrast, satur;
-  f.add_bool("--augmentation_random_swap", "KITTI left/right swap with horizontal flip", &swap, false);
+  f.add_bool("--augmentation_random_swap",
+             "KITTI left/right swap with horizontal flip (default: on for --dataset kitti with both cameras' lists, "
+             "as the reference KITTI script; --no_augmentation_random_swap turns it off)", &swap, false);
   f.add_bool("--mirror_cx_on_swap", "mirror cx on the swap flip (the reference does not)", &mirror_cx, false);
   f.add_doubles("--augmentation_random_remove_points", "removal fraction range (default: dataset's; -1 disables)",
                 &remove_pts, {}, mondi::cli::between(0, 1).or_value(-1));
@@ -249,7 +251,7 @@ int run(const std::vector<std::string>& args) {
   c.augment = kitti ? data::AugmentConfig::kitti_reference() : data::AugmentConfig::void_reference();
   if (n_height > 0) c.augment.crop_height = n_height;
   if (n_width > 0) c.augment.crop_width = n_width;
-  c.augment.random_swap = swap;
+  c.augment.random_swap = f.was_set("--augmentation_random_swap") ? swap : kitti && !image1.empty();
   c.augment.mirror_cx = mirror_cx;
   c.augment.stale_validity = stale;
   auto range2 = [&](const std::vector<double>& v, const char* flag, bool& on, std::array<double, 2>& r) {
