@@ -20,7 +20,7 @@ struct Conv2dArgs {
 // pre-activation tensor is never stored.
 Var conv2d(const Var& x, const Var& w, Conv2dArgs args = {});
 
-// Depthwise-separable conv as the spec defines it (§1.4): depthwise k×k with `stride`
+// Depthwise-separable conv as docs/reference-behaviour.md §Network defines it: depthwise k×k with `stride`
 // (w_dw [KH][KW][1][C]), then pointwise 1×1 (w_pw [1][1][C][Cout]); no activation in between,
 // `act` after the pointwise conv.
 Var depthwise_separable_conv2d(const Var& x, const Var& w_dw, const Var& w_pw, int stride = 1,

@@ -7,14 +7,14 @@
 
 namespace mondi {
 
-// pose vector v [N][6] = (axis-angle r, translation t) -> T [N][4][4] (Rodrigues, spec §2); gradient to v.
+// pose vector v [N][6] = (axis-angle r, translation t) -> T [N][4][4] (Rodrigues, docs/reference-behaviour.md §PoseNet); gradient to v.
 Var pose_from_axis_angle(const Var& v);
 
-// Sampling coordinates [N][H][W][2] (pixel units) of the rigid reprojection π(K·T·d·K⁻¹x̄) (spec §3.1).
+// Sampling coordinates [N][H][W][2] (pixel units) of the rigid reprojection π(K·T·d·K⁻¹x̄) (docs/reference-behaviour.md §Reconstruction).
 // depth [N][H][W][1], K [N][3][3] (constant), pose T_{t→τ} [N][4][4]; gradients to depth and pose.
 Var reproject_coords(const Var& depth, const Tensor& K, const Var& pose);
 
-// Stereo sampling coordinates (u − fb/d·(W−1)/W, v) (spec §3.2); fb [N] constant; gradient to depth.
+// Stereo sampling coordinates (u − fb/d·(W−1)/W, v) (docs/reference-behaviour.md §Reconstruction); fb [N] constant; gradient to depth.
 Var stereo_coords(const Var& depth, const Tensor& fb);
 
 // Bilinear sampling of image [N][H][W][C] at coords [N][Ho][Wo][2] (pixel units, align-corners
@@ -36,7 +36,7 @@ Tensor camera_coords(const Tensor& K, int N, int h, int w);
 
 // K [N][3][3] scaled for feature level `level` of size h_l×w_l cut from an H×W input (h_1×w_1 = level 1):
 // (w_l/W, h_l/H) by default; reference_bug = true reproduces the reference (levels ≥ 1 all use the
-// level-1 scale, spec §1.5).
+// level-1 scale, docs/reference-behaviour.md §Intrinsics).
 Tensor intrinsics_for_level(const Tensor& K, int level, int H, int W, int h_l, int w_l, int h_1, int w_1,
                             bool reference_bug = false);
 

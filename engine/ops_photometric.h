@@ -1,5 +1,5 @@
 #pragma once
-// Autograd ops for the photometric terms of spec §3.3–§3.5 (kernels/ssim.h, kernels/photometric.h).
+// Autograd ops for the photometric terms of docs/reference-behaviour.md §Photometric (kernels/ssim.h, kernels/photometric.h).
 // float32 runs the fast kernels, float64 the reference kernels (gradient checks). Images are NHWC.
 #include "engine/autograd.h"
 #include "kernels/ssim.h"
@@ -18,7 +18,7 @@ Var color_l1(const Var& a, const Var& b);
 Var smoothness_loss(const Var& d, const Tensor& image, const Tensor& weight = Tensor());
 
 // ℓ_sz (shape [1]) = mean_n [Σ v|d − z| / Σ v] over d, z, v [N][H][W][1]; images with Σ v = 0 add 0.
-// Also the normalised distillation L1 of §3.6 with v = w(p). Gradient to d only.
+// Also the normalised distillation L1 of docs/reference-behaviour.md §Losses with v = w(p). Gradient to d only.
 Var sparse_l1_loss(const Var& d, const Tensor& z, const Tensor& v);
 
 }  // namespace mondi

@@ -1,6 +1,6 @@
 #pragma once
 // Stride-1 s×s pooling ops with padding ⌊s/2⌋ for odd s of any size (kernels/pool.h), NHWC, the
-// sparse-to-dense module's pools (spec §1.3). Backward routes each output gradient to its source pixel:
+// sparse-to-dense module's pools (docs/reference-behaviour.md §S2D). Backward routes each output gradient to its source pixel:
 // the first (row-major) max / non-zero min of the window; empty min windows (output 0) route nothing.
 // float32 runs the fast van Herk/Gil-Werman kernel, float64 the reference.
 #include "engine/autograd.h"

@@ -2,7 +2,7 @@
 // PNG input/output (stb_image for decoding and for zlib; a 16-bit writer of our own since
 // stb_image_write writes 8-bit only). Errors throw std::runtime_error naming the file.
 //
-// Conventions (reference-spec §6.1): RGB images are 8-bit RGB; depth-like maps are 16-bit
+// Conventions (docs/reference-behaviour.md §Files): RGB images are 8-bit RGB; depth-like maps are 16-bit
 // single-channel with metres = value / 256 and 0 = missing; writing uses value = floor(depth·256),
 // clamped to [0, 65535].
 #include <cstdint>

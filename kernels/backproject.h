@@ -1,5 +1,5 @@
 #pragma once
-// Calibrated backprojection (spec §1.5, §3.1) on NHWC buffers.
+// Calibrated backprojection (docs/reference-behaviour.md §Intrinsics, §Reconstruction) on NHWC buffers.
 //
 //   camera coordinates:  X[n][v][u] = K_n⁻¹ · [u, v, 1]ᵀ        u ∈ [0,w), v ∈ [0,h) integer pixel indices
 //   backprojection:      xyz[n][v][u][c] = X[n][v][u][c] · z[n][v][u]
@@ -20,7 +20,7 @@ void invert3x3(const double* K, double* Kinv, const char* what = "invert3x3");
 // Scale factors (sx, sy) applied to the intrinsics of a feature level of size h_l×w_l cut from an
 // H×W input; (h_1, w_1) is the size of level 1.
 //   correct (default):        (w_l/W, h_l/H)
-//   reference_bug = true:     level 0 → (1, 1); every level ≥ 1 → (w_1/W, h_1/H)   (spec §1.5 closure bug)
+//   reference_bug = true:     level 0 → (1, 1); every level ≥ 1 → (w_1/W, h_1/H)   (§Intrinsics: closure bug)
 struct IntrinsicsScale {
   double sx = 1, sy = 1;
 };

@@ -1,7 +1,7 @@
 #pragma once
 // Bilinear warping ("grid sample") of an NHWC image at per-pixel coordinates in PIXEL units
 // (x = column, y = row). The reference's align_corners=True normalisation maps a grid value g to the
-// pixel g' = (g + 1)/2 · (size − 1), so pixel coordinates are exactly equivalent (spec §3.1).
+// pixel g' = (g + 1)/2 · (size − 1), so pixel coordinates are exactly equivalent (docs/reference-behaviour.md §Reconstruction).
 //
 //   padding Border: x ← clamp(x, 0, W−1), y ← clamp(y, 0, H−1); dx/dx_raw = 1 strictly inside
 //                   (0, W−1), 0 at or beyond the boundary (PyTorch treats the border as clamped).

@@ -1,11 +1,11 @@
 #pragma once
-// Photometric and depth-regularisation terms of spec §3.3–§3.5 on NHWC buffers.
+// Photometric and depth-regularisation terms of docs/reference-behaviour.md §Photometric on NHWC buffers.
 //
 // Colour residual (per pixel, summed over channels), a = reconstruction Î, b = target I:
 //   c(p) = Σ_ch |a_ch(p) − b_ch(p)|                     a, b: [P][C], c: [P] (P = N·H·W pixels)
 //   da += dc·sign(a − b),  db −= dc·sign(a − b),  sign(0) = 0
 //
-// Edge-aware smoothness of a depth map d [N][H][W] (1 channel) with image I [N][H][W][C] (§3.4):
+// Edge-aware smoothness of a depth map d [N][H][W] (1 channel) with image I [N][H][W][C] (§Photometric):
 //   ∂x f(u) = f(u) − f(u+1),  ∂y f(v) = f(v) − f(v+1)
 //   λx = exp(−mean_ch |∂x I|)·w(v,u),  λy = exp(−mean_ch |∂y I|)·w(v,u)    (w = 1 − Q, or 1 if null;
 //   sampled at the left / upper pixel of each difference)
@@ -14,10 +14,10 @@
 //   dd(u) += g·[kx λx(u) sgn ∂x d(u) − kx λx(u−1) sgn ∂x d(u−1)] + same along v, kx = 1/(N·H·(W−1))
 //   No gradient to I or w (both are constants in the reference).
 //
-// Sparse-depth L1 (§3.5), d, z, v: [N][HW]:
+// Sparse-depth L1 (§Photometric), d, z, v: [N][HW]:
 //   ℓ_sz = (1/N) Σ_n [Σ_p v|d − z| / Σ_p v];  an image with Σ_p v = 0 contributes 0 (still counted in N)
 //   dd += g·v·sign(d − z) / (N·Σ_p v)
-//   v may be any non-negative weight map, so this is also the normalised-L1 distillation term of §3.6.
+//   v may be any non-negative weight map, so this is also the normalised-L1 distillation term of §Losses.
 //
 // Forwards overwrite their output or return the scalar loss; backwards ADD into the gradients (null
 // gradient pointers are skipped). Scalar losses are reduced in double in a fixed order (per row or per

@@ -1,6 +1,6 @@
 #pragma once
 // Stride-1 s×s pooling with padding ⌊s/2⌋ on NHWC buffers x, y: [N][H][W][C], odd s ≥ 1 (any size,
-// also larger than the image); out-of-image samples are ignored (spec §1.3):
+// also larger than the image); out-of-image samples are ignored (docs/reference-behaviour.md §S2D):
 //   Max:         y(p) = max_{q ∈ win(p)} x(q)                      (zeros participate)
 //   MinNonZero:  y(p) = min_{q ∈ win(p), x(q) ≠ 0} x(q), 0 if the window holds no non-zero value
 //                (the S2D min pool: −max_pool(where(z = 0, −999, −z)) with 999 → 0, for depths < 999)
@@ -30,7 +30,7 @@ void pool2d_forward_ref(PoolKind kind, int N, int H, int W, int C, int s, const 
 template <class T>
 void pool2d_backward_ref(int N, int H, int W, int C, const int32_t* arg, const T* dy, T* dx);
 
-// Spec §4 step 3: z̃(p) = smallest non-zero value of z [N][H][W] in the 3×3 window around p, 0 if none.
+// docs/reference-behaviour.md §Ensemble step 3: z̃(p) = smallest non-zero value of z [N][H][W] in the 3×3 window around p, 0 if none.
 inline void sparse_min_dilate3(int N, int H, int W, const float* z, float* out, int32_t* arg = nullptr) {
   pool2d_forward(PoolKind::MinNonZero, N, H, W, 1, 3, z, out, arg);
 }

@@ -1,18 +1,18 @@
 #pragma once
-// Pose parametrisation and reprojection coordinates (spec §2, §3.1, §3.2) on NHWC buffers.
+// Pose parametrisation and reprojection coordinates (docs/reference-behaviour.md §PoseNet, §Reconstruction) on NHWC buffers.
 //
-// Rodrigues (spec §2, the reference's exact expression): v = (r, t) ∈ R⁶, θ = ‖r‖₂, a = r/(θ + 1e-7),
+// Rodrigues (§PoseNet, the reference's exact expression): v = (r, t) ∈ R⁶, θ = ‖r‖₂, a = r/(θ + 1e-7),
 //   R = cosθ·I + (1−cosθ)·a aᵀ + sinθ·[a]ₓ,   T = [[R, t], [0 0 0 1]]   (rotate, then translate).
 //   Backward: dL/dv from dL/dT through that expression graph; dθ/dr = r/θ, taken as 0 at r = 0.
 //
-// Rigid reprojection (spec §3.1): for depth d_t [N][H][W][1], intrinsics K [N][3][3], pose T_{t→τ} [N][4][4]
+// Rigid reprojection (§Reconstruction): for depth d_t [N][H][W][1], intrinsics K [N][3][3], pose T_{t→τ} [N][4][4]
 //   P = d·K⁻¹[u v 1]ᵀ,   Q = K·(R·P + t),   coords[n][v][u] = (Q_x, Q_y) / (Q_z + 1e-7)
 //   in pixel units (x = column, y = row; [N][H][W][2]); no clamping of depth, no masking.
 //   Backward, with e = dcoords and D = Q_z + 1e-7:
 //     dQ = (e_x/D, e_y/D, −(e_x·Q_x + e_y·Q_y)/D²),  dd += dQ · (K R K⁻¹ [u v 1]ᵀ),
 //     dR += Kᵀ·Σ_pixels dQ Pᵀ,  dt += Kᵀ·Σ_pixels dQ   (dT rows 0..2, columns 0..3; row 3 untouched).
 //
-// Stereo (spec §3.2): disparity = −fb/d, coords = (u + disparity·(W−1)/W, v); fb is [N].
+// Stereo (§Reconstruction): disparity = −fb/d, coords = (u + disparity·(W−1)/W, v); fb is [N].
 //   dd += e_x · fb·(W−1)/(W·d²). Guard: where d ≤ 0 (or not finite) the reference would divide by
 //   zero (−∞ shift); here x = −2 (fully left of the image: border padding samples column 0 as the
 //   reference's −∞ does, zeros padding gives 0) and the gradient to d is 0.

@@ -1,6 +1,6 @@
 #pragma once
 // Per-pixel structural residual between two NHWC images x, y: [N][H][W][C] -> s: [N][H][W][1]
-// (spec §3.3). Per channel, 3x3 box means over the images reflect-padded by one pixel (mirror without
+// (docs/reference-behaviour.md §Photometric). Per channel, 3x3 box means over the images reflect-padded by one pixel (mirror without
 // repeating the edge, torch ReflectionPad2d(1)), divisor 9:
 //   μx, μy, Exx, Eyy, Exy;  σx = Exx − μx², σy = Eyy − μy², σxy = Exy − μx·μy
 //   SSIM = (2μxμy + C1)(2σxy + C2) / ((μx² + μy² + C1)(σx + σy + C2)),  C1 = 1e-4, C2 = 9e-4

@@ -1,5 +1,5 @@
 #pragma once
-// Camera-coordinate maps of the KB layers (reference-spec §1.5):
+// Camera-coordinate maps of the KB layers (docs/reference-behaviour.md §Intrinsics):
 //   K_l = K ⊙ [[sx, 1, sx], [1, sy, sy], [1, 1, 1]]   (fx, cx scaled by sx; fy, cy by sy)
 //   X(u, v) = K_l⁻¹ · [u, v, 1]ᵀ,  u ∈ [0, w), v ∈ [0, h) integer pixel indices (no half-pixel offset).
 // The maps depend on the intrinsics only (data), so they are constants of the graph.

@@ -1,9 +1,9 @@
 #pragma once
-// The depth-completion network (reference-spec §1.2): KBNet or the Monitored Distillation student,
+// The depth-completion network (docs/reference-behaviour.md §Network): KBNet or the Monitored Distillation student,
 // depending on the configuration.
 //   f = S2D(sparse_depth, validity);  latent, skips = encoder(image, f, K)
 //   o = decoder(latent, skips, H, W);  depth = m / (sigmoid(o) + m/M)
-// Parameter names follow the reference state dicts (spec §1.9) with the prefixes
+// Parameter names follow the reference state dicts (docs/reference-behaviour.md §Checkpoint names) with the prefixes
 // "sparse_to_dense_pool.", "encoder.", "decoder." (checkpoint import maps them one to one).
 #include <memory>
 #include <vector>

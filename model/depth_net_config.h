@@ -1,5 +1,5 @@
 #pragma once
-// Configuration of the KBNet-family depth network (reference-spec §1): sparse-to-dense pool, a
+// Configuration of the KBNet-family depth network (docs/reference-behaviour.md §Network): sparse-to-dense pool, a
 // 5-level encoder with calibrated-backprojection (KB) blocks, a 5-block "up" decoder and the output
 // mapping depth = m / (sigmoid(o) + m/M).
 //
@@ -23,13 +23,13 @@ Dataset parse_dataset(const std::string& s);  // "void" | "kitti"
 struct DepthNetConfig {
   std::string name = "student";
 
-  // Sparse-to-dense pool (§1.3).
+  // Sparse-to-dense pool (docs/reference-behaviour.md §S2D).
   std::vector<int> min_pool_sizes{15, 17, 19, 21, 23};
   std::vector<int> max_pool_sizes{27, 29};
   int s2d_filters = 8;
   int s2d_convs = 3;
 
-  // Encoder (§1.5); one entry per level 1..5.
+  // Encoder (docs/reference-behaviour.md §Encoder); one entry per level 1..5.
   std::vector<int> image_filters{48, 96, 192, 384, 384};
   std::vector<int> depth_filters{16, 32, 64, 128, 128};
   std::vector<int> fused_filters{48, 96, 192, 384, 384};
@@ -37,7 +37,7 @@ struct DepthNetConfig {
   std::vector<int> backprojection_levels{1, 2, 3, 4};
   std::vector<int> depthwise_separable_levels{4, 5};
 
-  // Decoder (§1.6), one entry per block deconv4 .. deconv0.
+  // Decoder (docs/reference-behaviour.md §Decoder), one entry per block deconv4 .. deconv0.
   std::vector<int> decoder_filters{256, 128, 128, 64, 12};
 
   double min_depth = 0.1, max_depth = 8.0;
@@ -49,7 +49,7 @@ struct DepthNetConfig {
   // false (default): K scaled by (w_l/W, h_l/H) at every level, i.e. the geometry the KB layer is meant
   //   to use; this is what our own training uses, because a model trained with correct intrinsics
   //   transfers to any crop size.
-  // true: the reference's closure bug (spec §1.5): levels 1, 2 and 3 all use K scaled by (W₁/W, H₁/H).
+  // true: the reference's closure bug (docs/reference-behaviour.md §Intrinsics): levels 1, 2 and 3 all use K scaled by (W₁/W, H₁/H).
   //   Needed for PyTorch parity and for weights imported from the reference (the importer sets it).
   bool reference_intrinsics_bug = false;
 
@@ -64,8 +64,8 @@ struct DepthNetConfig {
   std::map<std::string, std::string> to_kv() const;
   static DepthNetConfig from_kv(const std::map<std::string, std::string>& kv, const DepthNetConfig& base);
 
-  // The two networks of the paper with the dataset's pool sizes and depth range (§1.1, §1.8).
-  // KBNet uses the same 7 pools as the student so the §1.8 count (6,957,780) holds; KBNet's own VOID
+  // The two networks of the paper with the dataset's pool sizes and depth range (docs/reference-behaviour.md §Network, §Parameters).
+  // KBNet uses the same 7 pools as the student so the §Parameters count (6,957,780) holds; KBNet's own VOID
   // training used min {15,17,19} / max {23,27} (set min/max_pool_sizes for that).
   static DepthNetConfig student(Dataset d = Dataset::VOID);
   static DepthNetConfig kbnet(Dataset d = Dataset::VOID);

@@ -1,5 +1,5 @@
 #pragma once
-// KBNet decoder, single output scale (reference-spec §1.6). Block deconv<j>, j = 4..0:
+// KBNet decoder, single output scale (docs/reference-behaviour.md §Decoder). Block deconv<j>, j = 4..0:
 //   u = act(conv3×3(resize_nearest(x, size of skip_j or the output size)))
 //   x = act(conv3×3([u, skip_j]))     (deconv0 has no skip: x = act(conv3×3(u)))
 // then output0 = conv3×3 → 1 channel, linear (the logits o of the depth mapping).

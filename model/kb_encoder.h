@@ -1,5 +1,5 @@
 #pragma once
-// KBNet encoder (reference-spec §1.4–§1.5): conv0 on image and S2D features, then 5 levels, each
+// KBNet encoder (docs/reference-behaviour.md §Network, §Encoder): conv0 on image and S2D features, then 5 levels, each
 // either a calibrated-backprojection block
 //   I' = VGG(I), D' = VGG([D, X]), z = act(1×1(D)), F' = act(1×1 s2([I, X·z, F])), skip = [F', D']
 // or a plain level  I' = VGG(F or I), D' = VGG(D), skip = [I', D'].

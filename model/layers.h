@@ -1,5 +1,5 @@
 #pragma once
-// Building blocks shared by the depth and pose networks (reference-spec §1.4, §2): bias-free convs
+// Building blocks shared by the depth and pose networks (docs/reference-behaviour.md §Network, §PoseNet): bias-free convs
 // (dense or depthwise-separable), VGG blocks, and a ParamBuilder that declares weights with the
 // reference state-dict names and records a per-block parameter table.
 //
@@ -58,7 +58,7 @@ Conv make_conv(ParamBuilder& b, const std::string& prefix, int k, int cin, int c
 // Depthwise-separable conv "<prefix>.conv_depthwise.weight" + "<prefix>.conv_pointwise.weight".
 Conv make_ds_conv(ParamBuilder& b, const std::string& prefix, int k, int cin, int cout, int stride);
 
-// VGG block (§1.4): (n−1) stride-1 3×3 convs then one 3×3 conv with `stride`, each followed by the
+// VGG block (docs/reference-behaviour.md §Network): (n−1) stride-1 3×3 convs then one 3×3 conv with `stride`, each followed by the
 // activation; every conv depthwise-separable when `ds`. Names "<prefix>.conv_block.<i>...".
 struct VggBlock {
   std::vector<Conv> convs;

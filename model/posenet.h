@@ -1,5 +1,5 @@
 #pragma once
-// Pose network (reference-spec §2): ResNet-18-style encoder (filters 16, 32, 64, 128, 256; batch norm
+// Pose network (docs/reference-behaviour.md §PoseNet): ResNet-18-style encoder (filters 16, 32, 64, 128, 256; batch norm
 // in training mode; ReLU), decoder 2 × [3×3 s2 conv + BN + ReLU], 1×1 conv → 6, spatial mean, × 0.01.
 //   v = [axis-angle r (3), translation t (3)];  T = [[R(r), t], [0, 0, 0, 1]] maps points of the
 //   target camera into the source camera.

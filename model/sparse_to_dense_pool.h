@@ -1,5 +1,5 @@
 #pragma once
-// Sparse-to-dense pooling module (reference-spec §1.3).
+// Sparse-to-dense pooling module (docs/reference-behaviour.md §S2D).
 //
 //   min pool s: P_s(p) = min { z(q) : q in the s×s window at p, z(q) ≠ 0 }, 0 when the window holds
 //               no measurement (the reference's −999 flag trick, reproduced exactly: t = z==0 ? −999 : −z,

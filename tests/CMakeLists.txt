@@ -1,12 +1,12 @@
 # Every tests/test_<name>.cpp is its own doctest executable and its own CTest entry, so one broken
-# area never hides the others. MONDI_SOURCE_DIR and MONDI_SHARED_DIR let tests find fixtures and
-# ../shared/data without depending on the working directory.
+# area never hides the others. MONDI_SOURCE_DIR lets tests find fixtures without depending on the
+# working directory. MONDI_RGBD_SAMPLES_DIR (optional, empty by default) names a folder holding small
+# real RGB-D captures (tum-fr2-desk/, sun3d-studyroom/); the tests that read them skip when it is empty.
 find_package(doctest REQUIRED)
 add_library(mondi_doctest_main OBJECT doctest_main.cpp)
 target_link_libraries(mondi_doctest_main PUBLIC doctest::doctest)
 
-get_filename_component(MONDI_SHARED_DIR_DEFAULT ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
-set(MONDI_SHARED_DIR ${MONDI_SHARED_DIR_DEFAULT} CACHE PATH "Folder holding data/ with real RGB-D samples")
+set(MONDI_RGBD_SAMPLES_DIR "" CACHE PATH "Folder with real RGB-D captures for the import and teacher tests (empty: skip)")
 
 file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${test_srcs})
@@ -14,7 +14,7 @@ foreach(src ${test_srcs})
   add_executable(${name} ${src} $<TARGET_OBJECTS:mondi_doctest_main>)
   target_link_libraries(${name} PRIVATE mondi_train doctest::doctest)
   target_compile_definitions(${name} PRIVATE
-    MONDI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MONDI_SHARED_DIR="${MONDI_SHARED_DIR}")
+    MONDI_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MONDI_RGBD_SAMPLES_DIR="${MONDI_RGBD_SAMPLES_DIR}")
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
 endforeach()

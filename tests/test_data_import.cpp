@@ -17,10 +17,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kShared = std::string(MONDI_SHARED_DIR) + "/data";
+const std::string kShared = MONDI_RGBD_SAMPLES_DIR;
 
 bool have(const std::string& sub) {
-  if (fs::exists(kShared + "/" + sub)) return true;
+  if (!kShared.empty() && fs::exists(kShared + "/" + sub)) return true;
   MESSAGE("skipping: shared RGB-D sample " << kShared << "/" << sub << " is absent");
   return false;
 }

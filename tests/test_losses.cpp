@@ -88,7 +88,7 @@ TEST_CASE("gradient of each loss term w.r.t. depth and pose (float64 central dif
   }
   check_term("l_sm", only(0, 0, 0, 1, 0));
   check_term("l_sz", only(0, 0, 0, 0, 1));
-  check_term("total (spec weights + smoothness + sparse)", only(1, 0.15, 0.85, 0.1, 0.2));
+  check_term("total (reference weights + smoothness + sparse)", only(1, 0.15, 0.85, 0.1, 0.2));
 }
 
 TEST_CASE("l_md normalises per image by the sum of Q and ignores pixels with Q = 0") {

@@ -1,5 +1,5 @@
-// Architectures of the depth networks and the pose network: exact parameter counts (reference-spec
-// §1.8, §2), block counts, shapes of the outputs, the depth range, the S2D pools against brute force,
+// Architectures of the depth networks and the pose network: exact parameter counts (docs/reference-behaviour.md
+// §Parameters, §PoseNet), block counts, shapes of the outputs, the depth range, the S2D pools against brute force,
 // camera coordinates, and a double-precision gradient check of a tiny configuration.
 #include <doctest/doctest.h>
 
@@ -18,7 +18,7 @@
 using namespace mondi;
 using namespace mondi::model;
 
-TEST_CASE("student parameter count matches spec §1.8") {
+TEST_CASE("student parameter count matches docs/reference-behaviour.md §Parameters") {
   DepthNet net(DepthNetConfig::student(Dataset::VOID));
   const auto& b = net.blocks();
   CHECK(net.params().trainable_numel() == 5332463);
@@ -52,7 +52,7 @@ TEST_CASE("student parameter count matches spec §1.8") {
   CHECK(kitti.params().trainable_numel() == 5332463);
 }
 
-TEST_CASE("KBNet parameter count matches spec §1.8") {
+TEST_CASE("KBNet parameter count matches docs/reference-behaviour.md §Parameters") {
   DepthNet net(DepthNetConfig::kbnet(Dataset::VOID));
   const auto& b = net.blocks();
   CHECK(net.params().trainable_numel() == 6957780);
@@ -68,7 +68,7 @@ TEST_CASE("KBNet parameter count matches spec §1.8") {
   CHECK(dead_marked);
 }
 
-TEST_CASE("PoseNet parameter count matches spec §2") {
+TEST_CASE("PoseNet parameter count matches docs/reference-behaviour.md §PoseNet") {
   PoseNet net;
   const auto& b = net.blocks();
   CHECK(net.params().trainable_numel() == 4063104);

@@ -1,5 +1,5 @@
-// Large-window stride-1 pooling (max and min-over-non-zero, spec §1.3) and the 3×3 min-dilation
-// (spec §4 step 3): the van Herk/Gil-Werman fast kernel against the direct reference (values AND
+// Large-window stride-1 pooling (max and min-over-non-zero, docs/reference-behaviour.md §S2D) and the 3×3 min-dilation
+// (§Ensemble step 3): the van Herk/Gil-Werman fast kernel against the direct reference (values AND
 // source indices equal exactly) on random shapes with many ties, windows 1..29 including windows
 // larger than the image, hand-made tie cases for the row-major-first rule, backward routing,
 // thread determinism, and a float64 gradient check of the reference on tie-free data.

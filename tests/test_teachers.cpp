@@ -380,9 +380,9 @@ TEST_CASE("teacher output names follow the reference layout") {
 
 TEST_CASE("teachers on the shared real frames (simulated VIO corners)") {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(MONDI_SHARED_DIR) / "data" / "sun3d-studyroom";
+  const fs::path dir = fs::path(MONDI_RGBD_SAMPLES_DIR) / "sun3d-studyroom";
   if (!fs::exists(dir / "frame-000116.depth.png")) {
-    MESSAGE("skipped: " << dir.string() << " not found (set MONDI_SHARED_DIR)");
+    MESSAGE("skipped: " << dir.string() << " not found (configure with -DMONDI_RGBD_SAMPLES_DIR=<folder>)");
     return;
   }
   // Half resolution (every second pixel) keeps the test fast; 400 corners ≈ 0.5 % density.

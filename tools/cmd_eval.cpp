@@ -1,5 +1,5 @@
 // `mondi eval`: scores prediction (or teacher) lists against a ground-truth list with the protocol of
-// reference-spec §6.5 — MAE, RMSE (mm), iMAE, iRMSE (1/km) per image, then averaged over images.
+// docs/reference-behaviour.md §Evaluation — MAE, RMSE (mm), iMAE, iRMSE (1/km) per image, then averaged over images.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -51,10 +51,10 @@ std::string csv_num(double v) {
 
 int run(const std::vector<std::string>& args) {
   cli::Flags f("mondi eval",
-               "Scores depth predictions against ground truth (reference-spec 6.5): pixels with min < gt < max (strict)\n"
+               "Scores depth predictions against ground truth (the reference protocol): pixels with min < gt < max (strict)\n"
                "and gt > 0; MAE and RMSE in mm, iMAE and iRMSE in 1/km, per image, then the mean over images.\n"
                "Several prediction lists (e.g. every teacher's list) give one summary row each. With --checkpoint the\n"
-               "model itself is run on --image_path/--sparse_depth_path/--intrinsics_path (batch 1, full size, spec 5.7).\n"
+               "model itself is run on --image_path/--sparse_depth_path/--intrinsics_path (batch 1, full size, no augmentation).\n"
                "--teacher_paths adds a positive-congruence report: the fraction of pixels where the prediction beats\n"
                "every teacher, and per teacher the negative-flip rate (pixels the teacher gets within\n"
                "--congruence_tolerance relative error that the prediction does not). --selection_stats draws the\n"
@@ -266,6 +266,6 @@ int run(const std::vector<std::string>& args) {
   return 0;
 }
 
-cli::Register reg{"eval", "MAE/RMSE/iMAE/iRMSE of prediction or teacher lists vs ground truth (spec 6.5)", run};
+cli::Register reg{"eval", "MAE/RMSE/iMAE/iRMSE of prediction or teacher lists vs ground truth (the reference protocol)", run};
 
 }  // namespace

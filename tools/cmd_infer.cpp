@@ -1,5 +1,5 @@
 // `mondi infer`: dense depth from an RGB image, a sparse depth map and the intrinsics with a trained
-// (or imported) depth network. Inputs/outputs follow reference-spec §6.1: RGB PNG, uint16 depth PNG
+// (or imported) depth network. Inputs/outputs follow docs/reference-behaviour.md §Files: RGB PNG, uint16 depth PNG
 // with metres = value / 256 (0 = missing), intrinsics as a 3×3 text file or .npy.
 #include <chrono>
 #include <cmath>

@@ -1,4 +1,4 @@
-// `mondi model-info`: per-block parameter table of the student, KBNet or PoseNet (reference-spec §1.8, §2).
+// `mondi model-info`: per-block parameter table of the student, KBNet or PoseNet (docs/reference-behaviour.md §Parameters).
 #include <cstdio>
 
 #include "model/depth_net.h"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Golden values for the photometric augmentations (reference-spec §5.4).
+"""Golden values for the photometric augmentations (docs/reference-behaviour.md §Augmentation).
 
 Re-states torchvision's tensor code path for uint8 images (functional_tensor._blend,
 rgb_to_grayscale, adjust_brightness/contrast/saturation) with plain torch ops, so only torch is

@@ -8,7 +8,7 @@ Writes tests/fixtures/geometry/*.npy (all arrays NHWC, float64):
       w.r.t. pixel coordinates (torch's grid gradient times 2/(size-1)).
   reproj_{depth,K,pose6,dcoords,coords,ddepth,dpose6}.npy
       the reference's backproject -> K~ T -> divide by (z + 1e-7) with T from the axis-angle pose
-      (Rodrigues as in spec section 2), gradients of sum(dcoords * coords).
+      (Rodrigues as in docs/reference-behaviour.md §PoseNet), gradients of sum(dcoords * coords).
   chain_{image,dout,out,ddepth,dpose6}.npy
       grid_sample(border) of an image at those coordinates, gradients to depth and pose vector.
 Usage: /usr/bin/python3 tools/golden_geometry.py [output_dir]
@@ -80,7 +80,7 @@ for pad in ("border", "zeros"):
 
 
 # ---------------------------------------------------------------------------------------------
-# rigid reprojection (spec sections 2 and 3.1)
+# rigid reprojection (docs/reference-behaviour.md §PoseNet, §Reconstruction)
 def rodrigues(v):
     r, t = v[:, 0:3], v[:, 3:6]
     angle = torch.norm(r, 2, 1, True)

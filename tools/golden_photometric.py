@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""PyTorch oracle for the photometric kernels (spec §3.3) and the S2D pooling semantics (spec §1.3).
+"""PyTorch oracle for the photometric kernels (docs/reference-behaviour.md §Photometric) and the S2D pooling semantics (§S2D).
 
 Writes small NHWC .npy fixtures into tests/fixtures/photometric/ (run from the repository root):
   ssim_x, ssim_y       [2,9,11,3] float64 images in [0,1]
@@ -8,7 +8,7 @@ Writes small NHWC .npy fixtures into tests/fixtures/photometric/ (run from the r
   pool_z               [1,40,45,1] float32 sparse depth (≈12 % non-zero, quantised to 0.5 m: many ties)
   pool_{min,max}{5,15,29}     pooled maps
   pool_r               random projection; pool_{min,max}{k}_dz = ∂(Σ r·pool)/∂z (routing of ties)
-The SSIM term is written exactly as the spec describes the reference: ReflectionPad2d(1), AvgPool2d(3, 1),
+The SSIM term is written exactly as docs/reference-behaviour.md §Photometric describes the reference: ReflectionPad2d(1), AvgPool2d(3, 1),
 the μ/σ formulas, clamp, sum over channels. The min pool is the reference's −999 trick with max_pool2d.
 """
 import os

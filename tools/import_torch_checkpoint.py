@@ -7,7 +7,7 @@
 
 Depth checkpoint: dict with sparse_to_dense_pool_state_dict, encoder_state_dict, decoder_state_dict
 (keys carry DataParallel's 'module.' prefix); pose checkpoint: encoder_state_dict, decoder_state_dict
-(reference-spec §1.9, §2). Conv weights OIHW -> HWIO; depthwise-separable aliases ('conv.0.weight',
+(docs/reference-behaviour.md §Checkpoint names). Conv weights OIHW -> HWIO; depthwise-separable aliases ('conv.0.weight',
 'conv.1.weight' next to conv_depthwise/conv_pointwise) and 'num_batches_tracked' are dropped. Every
 expected parameter must be present with the expected shape (checked against tools/torch_models.py).
 

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """PyTorch definitions of the depth networks (KBNet, Monitored Distillation student) and PoseNet,
-written from ../shared/reference-spec.md §1-§2 (NCHW, OIHW), used as an oracle for the C++ engine.
+written from docs/reference-behaviour.md §Network to §PoseNet (NCHW, OIHW), used as an oracle for the C++ engine.
 
-Module and parameter names follow the reference state dicts (spec §1.9), so
+Module and parameter names follow the reference state dicts (§Checkpoint names), so
 `DepthNet.state_dict()` keys read "sparse_to_dense_pool.pool_convs.0.conv.weight",
 "encoder.calibrated_backprojection4.conv_image.conv_block.1.conv_pointwise.weight",
 "decoder.deconv4.deconv.conv.conv.weight", ... exactly like the C++ ParamStore names.
@@ -247,7 +247,7 @@ class DepthNet(torch.nn.Module):
 
 
 # ---------------------------------------------------------------------------------------------------
-# Pose network (spec §2)
+# Pose network (docs/reference-behaviour.md §PoseNet)
 
 
 class ConvBN(torch.nn.Module):

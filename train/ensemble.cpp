@@ -58,7 +58,7 @@ Tensor view_residual(const Tensor& image_t, const Tensor& depth, const EnsembleV
 
 namespace {
 
-// Z_i per image (spec §4 step 3 for the code's variant; the paper's absolute k×k variant otherwise).
+// Z_i per image (docs/reference-behaviour.md §Ensemble step 3 for the code's variant; the paper's absolute k×k variant otherwise).
 double sparse_deviation(const EnsembleConfig& cfg, const float* d, const float* z, const float* zdil, int H, int W) {
   const int64_t HW = int64_t(H) * W;
   double acc = 0;

@@ -1,5 +1,5 @@
 #pragma once
-// The blind ensemble: per-pixel teacher selection and the monitor (spec §4; paper §3).
+// The blind ensemble: per-pixel teacher selection and the monitor (docs/reference-behaviour.md §Ensemble; paper §3).
 //
 // For teachers d_1..d_M and views τ (temporal with pose T_{t→τ}, or stereo with f·B):
 //   P_{i,τ}(x) = structural residual between I_t and I_τ warped into t with depth d_i

@@ -1,5 +1,5 @@
 #pragma once
-// The training objective (spec §3; paper eq. 6-9):
+// The training objective (docs/reference-behaviour.md §Photometric, §Losses; paper eq. 6-9):
 //   L = w_md ℓ_md + w_co ℓ_co + w_st ℓ_st + w_sm ℓ_sm + w_sz ℓ_sz
 //   ℓ_md = (1/N) Σ_n Σ_p Q|d̂ − d̄| / Σ_p Q          (code; the paper: mean over all pixels of Q|d̂ − d̄|)
 //   ℓ_co = mean_{N·H·W} (1−Q)·C,  C = mean_τ w_τ Σ_ch |Î_τ − I_t|

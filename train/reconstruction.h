@@ -1,5 +1,5 @@
 #pragma once
-// Reconstructing I_t from other views with the student's depth (spec §3.1-§3.2):
+// Reconstructing I_t from other views with the student's depth (docs/reference-behaviour.md §Reconstruction):
 //   temporal: Î_τ(x) = I_τ(π(K·T_{t→τ}·d̂(x)·K⁻¹x̄))    (bilinear, border padding)
 //   stereo:   Î_s(x) = I_s(u − f·B/d̂(x)·(W−1)/W, v)
 // Gradients flow into d̂ and, for a PoseNet pose, into the pose vector.

@@ -1,5 +1,5 @@
 #pragma once
-// Piecewise-constant schedules with the reference's rule (spec §5.1): epochs are 1-based and at the
+// Piecewise-constant schedules with the reference's rule (docs/reference-behaviour.md §Schedule): epochs are 1-based and at the
 // start of epoch e, while e > boundary[pos], pos advances. So values[k] applies to epochs
 // boundary[k−1]+1 … boundary[k], and the run lasts boundary.back() epochs.
 //   VOID: learning_rates 5e-4 2e-4 5e-5, learning_schedule 15 20 50

@@ -1,5 +1,5 @@
 #pragma once
-// Teacher-output maps on disk (reference-spec §6.1, §6.3–§6.4): 16-bit single-channel PNG with
+// Teacher-output maps on disk (docs/reference-behaviour.md §Files, §VOID layout, §KITTI layout): 16-bit single-channel PNG with
 // metres = value / 256, 0 = no prediction; also accepted for external teachers: .npy float arrays
 // of shape [H][W] (or [1][H][W], [H][W][1]) in metres.
 // check_teacher_map finds NaN, ±inf and negative values and either rejects the map

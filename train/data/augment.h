@@ -1,5 +1,5 @@
 #pragma once
-// Training-time augmentations, exactly as reference-spec §5.2–§5.4 describe them, in the
+// Training-time augmentations, exactly as docs/reference-behaviour.md §Augmentation describes them, in the
 // reference's order:
 //   1. KITTI left/right swap (p = 0.5, independent of the schedule): camera 1 becomes "0", then every
 //      image and map is flipped horizontally; cx is NOT mirrored unless `mirror_cx` (reference bug).

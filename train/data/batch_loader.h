@@ -1,6 +1,6 @@
 #pragma once
 // Batches for training and validation. Per epoch the sample order is a seeded Fisher–Yates
-// permutation, a pure function of (seed, epoch); the last partial batch is kept (reference-spec §5.1).
+// permutation, a pure function of (seed, epoch); the last partial batch is kept (docs/reference-behaviour.md §Schedule).
 // Each sample is loaded (camera chosen by the augmenter's swap draw), augmented (keyed by epoch and
 // sample index) and collated. A background thread can prepare the next batches while the caller
 // computes; a bounded queue holds at most `prefetch` finished batches. Because every batch is a pure

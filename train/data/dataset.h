@@ -1,5 +1,5 @@
 #pragma once
-// A dataset is a set of index-aligned path lists in the reference layout (reference-spec §6).
+// A dataset is a set of index-aligned path lists in the reference layout (docs/reference-behaviour.md §Files).
 // VOID: one stream (image triplets, sparse depth, ground truth, K.npy lists, teacher lists).
 // KITTI: two streams (left = 0, right = 1), each with its own lists; the stereo partner of a sample
 // is the other stream's I_t. Validation/test lists hold single frames (triplets = false).
@@ -27,7 +27,7 @@ struct DatasetConfig {
   bool check_files_exist = true;       // stat every listed file up front (errors name list and line)
 };
 
-// List files as the reference setup scripts name them (reference-spec §6.3, §6.4), under `root`
+// List files as the reference setup scripts name them (docs/reference-behaviour.md §VOID layout, §KITTI layout), under `root`
 // (the reference repository root). VOID: split = train | test | unused, density = 150 | 500 | 1500.
 StreamLists void_reference_lists(const std::string& root, const std::string& split, int density,
                                  const std::vector<std::string>& teacher_models = {});

@@ -1,5 +1,5 @@
 #pragma once
-// Readers and writers for the reference's per-file formats (reference-spec §6.1, §6.2):
+// Readers and writers for the reference's per-file formats (docs/reference-behaviour.md §Files):
 //   image triplet  one RGB PNG of width 3W = [I_{t-δ} | I_t | I_{t+δ}]
 //   depth          16-bit PNG, metres = value / 256, 0 = missing
 //   validity map   16-bit PNG with {0, 256} (any non-zero value counts as valid)

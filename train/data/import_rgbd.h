@@ -1,5 +1,5 @@
 #pragma once
-// Converts RGB-D sequences into the VOID layout (reference-spec §6.3) with simulated VIO-like sparse
+// Converts RGB-D sequences into the VOID layout (docs/reference-behaviour.md §VOID layout) with simulated VIO-like sparse
 // depth (corner_points.h) and the dense depth as ground truth. Input layouts:
 //   tum    rgb.txt, depth.txt ("timestamp path" lines, '#' comments), optional groundtruth.txt
 //          ("timestamp tx ty tz qx qy qz qw", camera-to-world); depth scale 5000; rgb/depth associated by

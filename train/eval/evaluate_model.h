@@ -1,7 +1,7 @@
 #pragma once
 // Runs a depth network over an evaluation dataset (single frames, batch 1, full resolution, no
-// augmentation: image/255, raw sparse depth and validity, the provided K; spec §5.7) and scores every
-// image with the protocol of spec §6.5.
+// augmentation: image/255, raw sparse depth and validity, the provided K; docs/reference-behaviour.md §Validation) and scores every
+// image with the protocol of §Evaluation.
 #include <functional>
 #include <vector>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Depth-completion evaluation protocol (reference-spec §6.5). Pixels counted: g > 0 and
+// Depth-completion evaluation protocol (docs/reference-behaviour.md §Evaluation). Pixels counted: g > 0 and
 // min_depth < g < max_depth (strict). Per image, with d̂ the prediction and g the ground truth
 // (metres) over the N counted pixels:
 //   MAE   = (1/N) Σ |1000 d̂ − 1000 g|                      (mm)

@@ -1,6 +1,6 @@
 #pragma once
 // The synthetic datasets (`mondi synth`): VOID-like indoor sequences or KITTI-like street drives
-// written in the reference layouts (reference-spec §6), with the true relative poses as an extra.
+// written in the reference layouts (docs/reference-behaviour.md §VOID layout, §KITTI layout), with the true relative poses as an extra.
 //
 // Output under <root> = absolute(output_path); every list line is an ABSOLUTE path.
 // VOID mode (d = each requested point count):
