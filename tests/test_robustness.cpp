@@ -84,10 +84,23 @@ void finish(const fs::path& out) {
   FAIL("the resumed run did not complete");
 }
 
+}  // namespace
+
+TEST_CASE("resuming a finished run validates its last step once, without a duplicate log row") {
+  const fs::path out = work() / "resume_finished";
+  ok(six_steps(out));
+  ok(six_steps(out) + " --resume " + (out / "last.mondi").string());
+  CHECK(logged_steps(out / "validation.csv") == std::vector<long long>{2, 4, 6});
+  CHECK(logged_steps(out / "train_log.csv") == std::vector<long long>{1, 2, 3, 4, 5, 6});
+}
+
+namespace {
+
 void check_same_end(const fs::path& out) {
   CHECK(slurp(out / "last.mondi") == reference_checkpoint());
   CHECK(temps_in(out) == 0);
   CHECK(logged_steps(out / "train_log.csv") == std::vector<long long>{1, 2, 3, 4, 5, 6});
+  CHECK(logged_steps(out / "validation.csv") == std::vector<long long>{2, 4, 6});
 }
 
 }  // namespace
@@ -119,12 +132,16 @@ TEST_CASE("kill -9 at arbitrary moments, then --resume: bit-identical end state"
 }
 
 TEST_CASE("a non-finite gradient never reaches the weights") {
+  const std::string four_steps = std::string(kTinyNet) + " --max_steps 4 --n_checkpoint 2 --n_summary 0 --quiet";
   const fs::path ref = work() / "poison_reference";
-  ok("train " + void_train_flags(ref) + kTinyNet + " --max_steps 4 --n_checkpoint 2 --n_summary 0 --quiet");
+  ok("train " + void_train_flags(ref) + four_steps);
+  // The same run with one weight gradient made NaN at step 3.
+  auto poisoned = [&](const fs::path& out, const std::string& extra) {
+    return sh("env MONDI_TEST_POISON_STEP=3 " + bin() + " train " + void_train_flags(out) + four_steps + extra);
+  };
   SUBCASE("default: stop, save the last good step, say what was kept") {
     const fs::path out = work() / "poison_stop";
-    Result r = sh("env MONDI_TEST_POISON_STEP=3 " + bin() + " train " + void_train_flags(out) + kTinyNet +
-                   " --max_steps 4 --n_checkpoint 2 --n_summary 0 --quiet");
+    Result r = poisoned(out, "");
     INFO(r.out);
     CHECK(r.code == 1);
     CHECK(r.out.find("non-finite depth-net gradient at step 3") != std::string::npos);
@@ -138,8 +155,7 @@ TEST_CASE("a non-finite gradient never reaches the weights") {
   }
   SUBCASE("--skip_nonfinite_steps: the step's update is skipped and logged") {
     const fs::path out = work() / "poison_skip";
-    Result r = sh("env MONDI_TEST_POISON_STEP=3 " + bin() + " train " + void_train_flags(out) + kTinyNet +
-                   " --max_steps 4 --n_checkpoint 2 --n_summary 0 --quiet --skip_nonfinite_steps");
+    Result r = poisoned(out, " --skip_nonfinite_steps");
     INFO(r.out);
     CHECK(r.code == 0);
     CHECK(r.out.find("1 step(s) had a non-finite loss or gradient and were skipped") != std::string::npos);

@@ -333,7 +333,9 @@ std::optional<ValidationResult> Trainer::run() {
     const std::string path = (fs::path(cfg_.checkpoint_path) / log).string();
     // A resumed run replays the steps after its checkpoint: drop their rows so no step is logged
     // twice. A fresh run starts fresh logs.
-    if (!cfg_.resume_path.empty()) trim_csv_log(path, step_);
+    // (A run resumed at its last step validates that step again, so its row goes too.)
+    if (!cfg_.resume_path.empty())
+      trim_csv_log(path, std::string(log) == "validation.csv" && step_ >= total ? step_ - 1 : step_);
     else if (fs::is_regular_file(path)) fs::remove(path);
   }
   LogFile val_log;
