@@ -4,6 +4,8 @@
 // everywhere, and the monitor must drop where every teacher is wrong.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+
 #include <cmath>
 
 #include "train/ensemble.h"
@@ -165,6 +167,33 @@ TEST_CASE("selection recovers the truth from teachers with disjoint errors; the 
     EnsembleConfig m;  // mondi, default δ = 0.3 m
     EnsembleResult rm = select_teachers(m, It, teachers, views, K, zz, vv, 1, 0);
     CHECK(rm.distilled.data<float>()[q] == zz.data<float>()[q]);
+  }
+  SUBCASE("targets beyond --max_target_depth leave l_md and go to the unsupervised terms") {
+    EnsembleConfig c = cfg;
+    EnsembleResult full = select_teachers(c, It, teachers, views, K, z, valid, 1, 0);
+    float cap = 0;  // the median distilled depth: about half the pixels are capped
+    {
+      std::vector<float> d(full.distilled.data<float>(), full.distilled.data<float>() + full.distilled.numel());
+      std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() / 2), d.end());
+      cap = d[d.size() / 2];
+    }
+    c.max_target_depth = cap;
+    EnsembleResult capped = select_teachers(c, It, teachers, views, K, z, valid, 1, 0);
+    int64_t n = 0;
+    for (int64_t p = 0; p < full.distilled.numel(); ++p) {
+      const float d = full.distilled.data<float>()[p];
+      if (d > cap) {
+        ++n;
+        CHECK(capped.distilled.data<float>()[p] == 0);
+        CHECK(capped.monitor.data<float>()[p] == 0);
+        CHECK(capped.unsup_weight.data<float>()[p] == 1);
+      } else {
+        CHECK(capped.distilled.data<float>()[p] == d);
+        CHECK(capped.monitor.data<float>()[p] == full.monitor.data<float>()[p]);
+      }
+    }
+    CHECK(n > 0);
+    CHECK(capped.n_capped == n);
   }
   CHECK_THROWS_WITH_AS(parse_ensemble_method("best"), doctest::Contains("--ensemble_method"), std::invalid_argument);
 }

@@ -92,6 +92,10 @@ TEST_CASE("resuming a finished run validates its last step once, without a dupli
   ok(six_steps(out) + " --resume " + (out / "last.mondi").string());
   CHECK(logged_steps(out / "validation.csv") == std::vector<long long>{2, 4, 6});
   CHECK(logged_steps(out / "train_log.csv") == std::vector<long long>{1, 2, 3, 4, 5, 6});
+  std::ifstream log(out / "train_log.csv");
+  std::string header;
+  std::getline(log, header);
+  CHECK(header.find(",skipped,at_min_depth,at_max_depth,capped_targets,win_teacher0") != std::string::npos);
 }
 
 namespace {
@@ -408,6 +412,9 @@ TEST_CASE("import-rgbd refuses unordered timestamps and a singular K") {
   r = run(cmd + " --depth_scale 1000");  // 15000 raw = 15 m: implausible median, warned
   CHECK(r.code == 0);
   CHECK(r.out.find("implausible for an RGB-D camera") != std::string::npos);
+  r = run(cmd + " --max_point_depth 2");  // every pixel is 3 m: no point may be sampled
+  CHECK(r.code == 0);
+  CHECK(r.out.find("3 frame(s) got no sparse point") != std::string::npos);
 }
 
 TEST_CASE("batch norm with one value per channel names the layer") {

@@ -38,6 +38,9 @@ int run(const std::vector<std::string>& args) {
   f.add_double("--cx", "principal point x", &cx, 0, mondi::cli::between(-1e6, 1e6));
   f.add_double("--cy", "principal point y", &cy, 0, mondi::cli::between(-1e6, 1e6));
   f.add_double("--max_time_diff", "tum: largest rgb/depth/pose timestamp difference in seconds", &o.max_time_diff, 0.02, mondi::cli::above(0, 10));
+  f.add_double("--max_point_depth",
+               "metres; depths beyond it are never sampled as sparse points (ground truth keeps them; 0 = no cap)",
+               &o.max_point_depth, 0, mondi::cli::above(0, 1e4).or_value(0));
   f.add_string("--singles", "which frames become single-frame samples: unpaired, all or none", &o.singles, "unpaired");
   f.add_bool("--quiet", "no summary output", &quiet, false);
   if (!f.parse(args)) return f.exit_code();

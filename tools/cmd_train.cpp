@@ -34,7 +34,8 @@ const char* kDescription =
     "not updated after point removal).\n"
     "\n"
     "Outputs in --checkpoint_path: train_log.csv (every loss term, mean Q, teacher win fractions, learning\n"
-    "rates, timing, skipped = 1 for a step whose update was skipped), validation.csv, checkpoint-<step>.mondi,\n"
+    "rates, timing, skipped = 1 for a step whose update was skipped, the fractions of predicted pixels at the\n"
+    "depth bounds and of capped targets), validation.csv, checkpoint-<step>.mondi,\n"
     "last.mondi, best.mondi, summaries/step<N>/*.png. Every file is replaced atomically; --resume trims both\n"
     "logs to the resumed step, so replayed steps are never logged twice; a fresh run starts fresh logs.";
 
@@ -152,6 +153,11 @@ int run(const std::vector<std::string>& args) {
   std::string structure_score;
   f.add_string("--structure_score", "l_st residual: reference (sum clamp((1-SSIM)/2)) or paper (1-SSIM)",
                &structure_score, "");
+  double max_target;
+  f.add_double("--max_target_depth",
+               "valid range of distillation targets in metres: pixels whose distilled depth exceeds it leave l_md "
+               "and go to the unsupervised terms (0 = no cap, as the reference; e.g. a depth camera's range)",
+               &max_target, 0, mondi::cli::above(0, 1e4).or_value(0));
   bool overwrite_all;
   f.add_bool("--ensemble_overwrite_all_methods",
              "apply the sparse overwrite to mean, median, random and single too (the released code: mondi only)",
@@ -297,6 +303,7 @@ int run(const std::vector<std::string>& args) {
   c.loss.score = pick(structure_score, "--structure_score", "reference", "paper") ? kernels::SsimScore::PaperOneMinusMean
                                                                                  : kernels::SsimScore::ReferenceClampedSum;
   c.ensemble.overwrite_all_methods = overwrite_all;
+  c.ensemble.max_target_depth = max_target;
   c.ensemble.deviation = pick(deviation, "--ensemble_sparse_deviation", "relative_dilated", "absolute_window")
                              ? train::SparseDeviation::AbsoluteWindow
                              : train::SparseDeviation::RelativeDilated;

@@ -205,6 +205,10 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
   const bool overwrite = cfg.overwrite_delta > 0 && (selects || cfg.overwrite_all_methods);
   for (int64_t p = 0; p < P; ++p) {
     if (overwrite && v[p] > 0 && std::abs(db[p] - z[p]) < cfg.overwrite_delta) db[p] = z[p];
+    if (cfg.max_target_depth > 0 && db[p] > cfg.max_target_depth) {
+      db[p] = 0;
+      ++r.n_capped;
+    }
     const float ind = db[p] > 0 ? 1.0f : 0.0f;
     q[p] = monitored ? ind * std::exp(-float(cfg.lambda) * eb[p]) : ind;
     u[p] = monitored ? 1.0f - q[p] : 1.0f;

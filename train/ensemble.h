@@ -36,6 +36,10 @@ struct EnsembleConfig {
   // The released code overwrites d̄ with z only for its selecting (mondi) method; the baselines (mean,
   // median, random, single) get no sparse supervision from d̄. true extends the overwrite to them.
   bool overwrite_all_methods = false;
+  // Valid range of a distillation target (metres; 0 = no cap, as the reference). Where d̄ exceeds it
+  // (a depth camera's far returns, carried by every teacher) the pixel gets Q = 0: it leaves ℓ_md and
+  // falls to the unsupervised terms with weight 1.
+  double max_target_depth = 0;
   int dilate_kernel = 3;          // k of the sparse min-dilation / the paper's neighbourhood
   ViewCombine combine = ViewCombine::Min;
   kernels::SsimScore score = kernels::SsimScore::ReferenceClampedSum;
@@ -60,6 +64,7 @@ struct EnsembleResult {
   std::vector<int64_t> wins;     // pixels won per teacher (selection statistics)
   std::vector<double> beta;      // [N][M]
   bool warmup = false;           // true when no view was available
+  int64_t n_capped = 0;          // pixels whose target exceeded max_target_depth (dropped)
 };
 
 // teachers: M tensors [N][H][W][1]; image_t [N][H][W][3]; K [N][3][3]; sparse z, validity v [N][H][W][1].

@@ -207,6 +207,16 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
     }
   }
   st.warmup = ens.warmup;
+  {
+    const float* d = depth.value().data<float>();
+    const int64_t n = depth.value().numel();
+    const double lo = cfg_.depth_net.min_depth * 1.01, hi = cfg_.depth_net.max_depth * 0.99;
+    int64_t at_lo = 0, at_hi = 0;
+    for (int64_t i = 0; i < n; ++i) at_lo += d[i] <= lo, at_hi += d[i] >= hi;
+    st.at_min_depth = double(at_lo) / double(n);
+    st.at_max_depth = double(at_hi) / double(n);
+    st.capped_targets = double(ens.n_capped) / double(n);
+  }
   if (cfg_.n_summary > 0 && (step_ + 1) % cfg_.n_summary == 0) write_summary(b, depth, ens);
   return st;
 }
@@ -214,7 +224,7 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
 void Trainer::log_row(const StepStats& s) {
   if (!csv_.is_open()) {
     std::string header = "step,epoch,loss,loss_md,loss_co,loss_st,loss_sm,loss_sz,mean_q,warmup,lr_depth,lr_pose,"
-                         "step_seconds,wait_seconds,skipped";
+                         "step_seconds,wait_seconds,skipped,at_min_depth,at_max_depth,capped_targets";
     for (size_t i = 0; i < s.win_fraction.size(); ++i) header += ",win_teacher" + std::to_string(i);
     csv_ = LogFile((fs::path(cfg_.checkpoint_path) / "train_log.csv").string(), header);
   }
@@ -223,6 +233,8 @@ void Trainer::log_row(const StepStats& s) {
                 s.epoch, s.loss.total_value, s.loss.md, s.loss.co, s.loss.st, s.loss.sm, s.loss.sz, s.mean_q,
                 int(s.warmup), s.lr_depth, s.lr_pose, s.step_seconds, s.wait_seconds, int(!s.nonfinite.empty()));
   std::string row = buf;
+  std::snprintf(buf, sizeof buf, ",%.5f,%.5f,%.5f", s.at_min_depth, s.at_max_depth, s.capped_targets);
+  row += buf;
   for (double f : s.win_fraction) {
     std::snprintf(buf, sizeof buf, ",%.5f", f);
     row += buf;
@@ -369,6 +381,14 @@ std::optional<ValidationResult> Trainer::run() {
         std::fprintf(stderr, "\nvalidation step %lld: MAE %.2f RMSE %.2f iMAE %.2f iRMSE %.2f%s\n", (long long)step_,
                      m.mae, m.rmse, m.imae, m.irmse, is_best ? " (best)" : "");
     }
+    if (pile_steps_ > 0 && pile_sum_ / double(pile_steps_) > 0.1 && !cfg_.quiet)
+      std::fprintf(stderr,
+                   "\nmondi train: warning: %.1f%% of the predicted pixels sat at a depth bound (within 1%% of %g or %g m) "
+                   "over the last %lld steps (columns at_min_depth, at_max_depth of train_log.csv); see "
+                   "--max_target_depth\n",
+                   100.0 * pile_sum_ / double(pile_steps_), cfg_.depth_net.min_depth, cfg_.depth_net.max_depth,
+                   (long long)pile_steps_);
+    pile_sum_ = 0, pile_steps_ = 0;
     // After the validation, so a checkpoint carries the best metrics up to and including its own step
     // and a resume from it takes the same "best" decisions as the uninterrupted run.
     last_checkpoint_ = (fs::path(cfg_.checkpoint_path) / ("checkpoint-" + std::to_string(step_) + ".mondi")).string();
@@ -422,6 +442,7 @@ std::optional<ValidationResult> Trainer::run() {
                      (long long)step_, s.nonfinite.c_str(), (long long)skipped_steps_);
       }
       if (cfg_.n_log > 0 && step_ % cfg_.n_log == 0) log_row(s);
+      pile_sum_ += s.at_max_depth + s.at_min_depth, ++pile_steps_;
       if (!cfg_.quiet) {
         char extra[160];
         std::snprintf(extra, sizeof extra, "epoch %d loss %.4f md %.4f Q %.4f", epoch, s.loss.total_value, s.loss.md,

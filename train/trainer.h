@@ -78,6 +78,9 @@ struct StepStats {
   std::vector<double> win_fraction;
   bool warmup = false;
   std::string nonfinite;  // what was not finite ("" = the step was applied)
+  // Fractions of the student's predicted pixels within 1% of the depth bounds m and M (a pile-up at M
+  // is how a student learns "far" from far returns or textureless surfaces), and of targets capped.
+  double at_min_depth = 0, at_max_depth = 0, capped_targets = 0;
 };
 
 struct ValidationResult {
@@ -122,6 +125,8 @@ class Trainer {
   LogFile csv_;
   int64_t skipped_steps_ = 0;
   int64_t poison_step_ = -1;
+  double pile_sum_ = 0;      // Σ (at_min_depth + at_max_depth) since the last checkpoint
+  int64_t pile_steps_ = 0;
   std::string last_checkpoint_;  // the newest periodic checkpoint written by this run ("" = none yet)
   void check_training_data();
 };

@@ -221,6 +221,8 @@ ImportResult import_rgbd(const ImportOptions& o) {
   if (o.n_points < 0) throw import_error("--n_points must be >= 0");
   if (o.n_points == 0 && !(o.density > 0 && o.density <= 1))
     throw import_error("--density must be in (0, 1] (got " + std::to_string(o.density) + ")");
+  if (!(o.max_point_depth >= 0) || !std::isfinite(o.max_point_depth))
+    throw import_error("--max_point_depth must be >= 0 (got " + std::to_string(o.max_point_depth) + ")");
   if (!(o.depth_scale >= 0) || !std::isfinite(o.depth_scale))
     throw import_error("--depth_scale must be > 0, or 0 for the layout's default (got " + std::to_string(o.depth_scale) + ")");
   if (o.singles != "unpaired" && o.singles != "all" && o.singles != "none")
@@ -258,7 +260,14 @@ ImportResult import_rgbd(const ImportOptions& o) {
       throw import_error(f.color + ": frame size differs from the first frame of the sequence");
     const int n = o.n_points > 0 ? o.n_points : int(std::lround(o.density * double(H * W)));
     frame_medians.push_back(median_valid(gt));
-    Tensor sparse = corner_sparse_depth(image, gt, n, o.min_distance);
+    Tensor sample_from = gt;
+    if (o.max_point_depth > 0) {  // a depth camera's far returns (ceilings, windows) are not points to trust
+      sample_from = gt.clone();
+      float* g = sample_from.data<float>();
+      for (int64_t k = 0; k < sample_from.numel(); ++k)
+        if (g[k] > o.max_point_depth) g[k] = 0;
+    }
+    Tensor sparse = corner_sparse_depth(image, sample_from, n, o.min_distance);
     int64_t points = 0;
     for (double v : sparse.to_vector()) points += v > 0;
     if (points == 0) ++res.n_frames_without_points;

@@ -35,6 +35,7 @@ struct ImportOptions {
   double depth_scale = 0;       // raw value / scale = metres; 0 = the layout's default
   std::optional<Mat3> K;        // overrides camera-intrinsics.txt
   double max_time_diff = 0.02;  // s, TUM associations
+  double max_point_depth = 0;   // m; depths beyond it are never sampled as sparse points (0 = no cap)
   std::string singles = "unpaired";  // unpaired (frames without a triplet) | all | none
 };
 
