@@ -1,5 +1,6 @@
 #include "engine/allocator.h"
 
+#include <malloc.h>
 #include <sys/mman.h>
 
 #include <cstdlib>
@@ -36,11 +37,21 @@ void* fresh_block(std::size_t c) {
   return p;
 }
 
+struct ClassUse {
+  std::size_t live = 0, peak = 0;  // blocks of this size class in use now, and at most since the window began
+};
+
 struct Pool {
   std::mutex mu;
   std::map<std::size_t, std::vector<void*>> free_lists;
+  std::map<std::size_t, ClassUse> use;
   PoolStats stats;
 };
+
+void note_alloc(Pool& P, std::size_t c) {
+  ClassUse& u = P.use[c];
+  if (++u.live > u.peak) u.peak = u.live;
+}
 Pool& pool() {
   static Pool* p = new Pool;  // leaked on purpose: outlives static tensors
   return *p;
@@ -60,10 +71,12 @@ void* pool_alloc(std::size_t bytes) {
       P.stats.bytes_cached -= c;
       P.stats.bytes_live += c;
       ++P.stats.reused_allocs;
+      note_alloc(P, c);
       return p;
     }
     P.stats.bytes_live += c;
     ++P.stats.fresh_allocs;
+    note_alloc(P, c);
   }
   void* p = fresh_block(c);
   if (!p) throw std::bad_alloc();
@@ -78,6 +91,7 @@ void pool_free(void* p, std::size_t bytes) {
   P.free_lists[c].push_back(p);
   P.stats.bytes_live -= c;
   P.stats.bytes_cached += c;
+  --P.use[c].live;
 }
 
 PoolStats pool_stats() {
@@ -92,6 +106,27 @@ void pool_release_cached() {
     for (void* p : v) std::free(p);
   P.free_lists.clear();
   P.stats.bytes_cached = 0;
+}
+
+std::size_t pool_trim_window() {
+  Pool& P = pool();
+  std::size_t freed = 0;
+  {
+    std::lock_guard<std::mutex> lk(P.mu);
+    for (auto& [c, blocks] : P.free_lists) {
+      ClassUse& u = P.use[c];
+      const std::size_t keep = u.peak - u.live;  // blocks the window needed beyond those live now
+      while (blocks.size() > keep) {
+        std::free(blocks.back());
+        blocks.pop_back();
+        P.stats.bytes_cached -= c;
+        freed += c;
+      }
+      u.peak = u.live;
+    }
+  }
+  if (freed) malloc_trim(0);  // hand freed heap pages back too, not only mmapped blocks
+  return freed;
 }
 
 }  // namespace mondi

@@ -1,8 +1,9 @@
 #pragma once
 // A caching allocator for tensor storage: 64-byte aligned blocks, kept on per-size free lists and
-// reused, never returned to the OS while the process runs. A training step therefore touches fresh
-// pages only during its first iteration (a first touch of a 4 KiB page costs ~9 us on these machines;
-// large blocks use transparent huge pages, see allocator.cpp).
+// reused. A training step therefore touches fresh pages only during its first iteration (a first
+// touch of a 4 KiB page costs ~9 us on these machines; large blocks use transparent huge pages, see
+// allocator.cpp). pool_trim_window() returns to the system what the last window (a training step)
+// did not need, so a long run does not hold the peak of a validation or of its first steps.
 #include <cstddef>
 #include <cstdint>
 
@@ -17,5 +18,10 @@ struct PoolStats {
 };
 PoolStats pool_stats();
 void pool_release_cached();  // frees every cached block (tests, end of program)
+// Frees the cached blocks of each size class beyond the most the window since the previous call
+// needed at once (peak live blocks − live blocks now), then starts a new window. Called once per
+// training step: steady steps keep every block they reuse and fault in nothing; blocks only a
+// validation, an evaluation or an unusual step used are freed. Returns the bytes freed.
+std::size_t pool_trim_window();
 
 }  // namespace mondi

@@ -29,6 +29,30 @@ TEST_CASE("caching allocator reuses freed blocks") {
   CHECK(after.reused_allocs >= before.reused_allocs + 1);
 }
 
+TEST_CASE("pool_trim_window frees what the last window did not need, and keeps what it reused") {
+  pool_trim_window();
+  const auto step = [] {  // a "training step": the same shapes every time
+    Tensor a = Tensor::empty({512, 1024}), b = Tensor::empty({256, 1024});
+    Tensor c = Tensor::empty({512, 1024});
+  };
+  step();
+  pool_trim_window();
+  const std::size_t steady = pool_stats().bytes_cached;
+  {  // a "validation": a larger shape, once
+    Tensor v = Tensor::empty({3000, 1000});
+    step();
+  }
+  pool_trim_window();  // the window that held the validation keeps its blocks
+  const auto fresh_before = pool_stats().fresh_allocs;
+  step();
+  const std::size_t freed = pool_trim_window();  // this window needed none of the validation's
+  CHECK(freed >= std::size_t(3000) * 1000 * 4);
+  CHECK(pool_stats().bytes_cached == steady);
+  step();
+  CHECK(pool_stats().fresh_allocs == fresh_before);  // steady steps never allocate afresh
+  CHECK(pool_trim_window() == 0);
+}
+
 TEST_CASE("philox is a pure function of (seed, stream, index)") {
   Rng a(42, stream_id("init", 3)), b(42, stream_id("init", 3)), c(43, stream_id("init", 3));
   CHECK(a.u32(7) == b.u32(7));

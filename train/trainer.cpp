@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "engine/allocator.h"
 #include "engine/colormap.h"
 #include "engine/ops.h"
 #include "engine/ops_geometry.h"
@@ -450,6 +451,7 @@ std::optional<ValidationResult> Trainer::run() {
         progress.update(step_, extra);
       }
       if (cfg_.n_checkpoint > 0 && step_ % cfg_.n_checkpoint == 0 && step_ < total) checkpoint_and_validate(false);
+      pool_trim_window();  // what this step (and a validation before it) no longer needs goes back
     }
   }
   checkpoint_and_validate(true);
