@@ -54,15 +54,11 @@ std::vector<fs::path> output_stems(const std::vector<std::string>& images) {
   return out;
 }
 
-// 3×3 intrinsics from a .npy file or a text file of 9 numbers.
+// 3×3 intrinsics (.npy or a text file of 9 numbers) as a [1][3][3] tensor; data::read_intrinsics
+// rejects anything but a finite pinhole K.
 Tensor read_intrinsics(const std::string& path) {
   const data::Mat3 m = data::read_intrinsics(path);
-  const std::vector<double> k(m.begin(), m.end());
-  for (double x : k)
-    if (!std::isfinite(x)) throw std::invalid_argument("intrinsics " + path + ": non-finite entry");
-  if (!(k[0] > 0) || !(k[4] > 0) || k[6] != 0 || k[7] != 0 || k[8] != 1)
-    throw std::invalid_argument("intrinsics " + path + ": expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0");
-  std::vector<float> kf(k.begin(), k.end());
+  std::vector<float> kf(m.begin(), m.end());
   return Tensor::from({1, 3, 3}, kf);
 }
 
