@@ -13,6 +13,7 @@ endif()
 option(MONDI_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(MONDI_BUILD_BENCH "Build the Google Benchmark programs in bench/" ON)
 option(MONDI_BUILD_TESTS "Build the doctest suite in tests/" ON)
+option(MONDI_MPI "Build with MPI (Open MPI) so train, teachers and eval can run on several processes" ON)
 option(MONDI_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (the CI sanitizer job)" OFF)
 
 # No -ffast-math / -Ofast anywhere: results must be reproducible and IEEE-exact.
@@ -55,6 +56,18 @@ endfunction()
 
 mondi_layer(mondi_kernels kernels mondi_xsimd OpenMP::OpenMP_CXX Eigen3::Eigen)
 mondi_layer(mondi_engine engine mondi_kernels PkgConfig::STB Threads::Threads)
+# MPI is optional: without it (or with -DMONDI_MPI=OFF) every run is a single process.
+if(MONDI_MPI)
+  enable_language(C)  # FindMPI probes the C compiler wrapper
+  find_package(MPI COMPONENTS C)
+endif()
+if(MONDI_MPI AND MPI_C_FOUND)
+  target_link_libraries(mondi_engine PUBLIC MPI::MPI_C)
+  target_compile_definitions(mondi_engine PRIVATE MONDI_WITH_MPI=1)
+  message(STATUS "mondi: MPI ${MPI_C_VERSION} (${MPIEXEC_EXECUTABLE})")
+else()
+  message(STATUS "mondi: no MPI; runs are single-process")
+endif()
 mondi_layer(mondi_model model mondi_engine)
 mondi_layer(mondi_train train mondi_model)
 

@@ -3,13 +3,15 @@
 #include <stdexcept>
 
 namespace mondi {
-namespace {
 
-struct Record {
+struct TapeRecord {
   const char* op;
   std::shared_ptr<VarImpl> out;
   BackwardFn backward;
 };
+
+namespace {
+using Record = TapeRecord;
 
 thread_local std::vector<Record> g_tape;
 thread_local bool g_grad_enabled = true;
@@ -48,15 +50,20 @@ Var record_op(const char* op, Tensor value, const std::vector<Var>& inputs, Back
   return record_impl(op, std::move(value), inputs.data(), inputs.size(), std::move(bw));
 }
 
-void backward(const Var& output, const Tensor& seed) {
-  if (!output.defined()) throw std::invalid_argument("backward: undefined Var");
-  check_same_shape(output.value(), seed, "backward seed");
-  if (!output.requires_grad()) {
-    clear_tape();
-    throw std::invalid_argument("backward: the output does not depend on anything that requires a gradient");
+void backward(const Var& output, const Tensor& seed) { backward(std::vector<Var>{output}, std::vector<Tensor>{seed}); }
+
+void backward(const std::vector<Var>& outputs, const std::vector<Tensor>& seeds) {
+  if (outputs.size() != seeds.size()) throw std::invalid_argument("backward: one seed per output");
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const Var& output = outputs[i];
+    if (!output.defined()) throw std::invalid_argument("backward: undefined Var");
+    check_same_shape(output.value(), seeds[i], "backward seed");
+    if (!output.requires_grad()) {
+      clear_tape();
+      throw std::invalid_argument("backward: the output does not depend on anything that requires a gradient");
+    }
   }
-  Tensor s = seed.to(output.dtype());
-  output.grad().add_(s);
+  for (std::size_t i = 0; i < outputs.size(); ++i) outputs[i].grad().add_(seeds[i].to(outputs[i].dtype()));
   for (auto it = g_tape.rbegin(); it != g_tape.rend(); ++it) {
     // A record whose output never received a gradient contributes nothing.
     if (!it->out->grad.defined()) continue;
@@ -73,6 +80,21 @@ void backward(const Var& loss) {
     throw std::invalid_argument("backward: loss must be a scalar, got shape " +
                                 (loss.defined() ? shape_str(loss.shape()) : std::string("(undefined)")));
   backward(loss, Tensor::full(loss.shape(), 1.0, loss.dtype()));
+}
+
+struct TapeSegment {
+  std::vector<TapeRecord> records;
+};
+
+std::shared_ptr<TapeSegment> take_tape() {
+  auto seg = std::make_shared<TapeSegment>();
+  seg->records.swap(g_tape);
+  return seg;
+}
+
+void put_tape(const std::shared_ptr<TapeSegment>& seg) {
+  if (!g_tape.empty()) throw std::logic_error("put_tape: the tape is not empty");
+  if (seg) g_tape.swap(seg->records);
 }
 
 std::size_t tape_size() { return g_tape.size(); }

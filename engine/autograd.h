@@ -88,6 +88,15 @@ Var record_op(const char* op_name, Tensor value, const std::vector<Var>& inputs,
 // seed gradient of its shape. Clears the tape afterwards.
 void backward(const Var& loss);
 void backward(const Var& output, const Tensor& seed);
+// The same from several outputs at once, each with its seed.
+void backward(const std::vector<Var>& outputs, const std::vector<Tensor>& seeds);
+
+// A stretch of tape taken off this thread, so other passes can run (and backward) in between; the
+// trainer records the pose network's forward, runs one student pass per sample, then puts the pose
+// tape back and backpropagates into it.
+struct TapeSegment;
+std::shared_ptr<TapeSegment> take_tape();               // this thread's tape is empty afterwards
+void put_tape(const std::shared_ptr<TapeSegment>& seg);  // the tape must be empty; `seg` is emptied
 
 // Number of records on this thread's tape; clear_tape() drops them (e.g. after a no-backward forward).
 std::size_t tape_size();

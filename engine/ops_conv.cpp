@@ -1,8 +1,12 @@
 #include "engine/ops_conv.h"
 
+#include <optional>
 #include <stdexcept>
+#include <type_traits>
+#include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/sample_scope.h"
 #include "kernels/conv2d.h"
 
 namespace mondi {
@@ -33,7 +37,8 @@ kernels::ConvGeom geometry(const Var& x, const Var& w, const Conv2dArgs& a) {
 }  // namespace
 
 // y = φ(x ⋆ w);  g = dy ⊙ φ'(y);  dx += g ⋆ᵀ w;  dw += xᵀ ⋆ g  (kernels/conv2d.h). float64 runs the
-// reference kernels.
+// reference kernels. Inside a SampleScope, dw is formed per sample and summed over the whole batch in
+// the fixed tree (engine/sample_scope.h).
 Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   const kernels::ConvGeom g = geometry(x, w, args);
   const ConvActivation act = args.act;
@@ -49,7 +54,14 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   const char* name = act.kind == ConvActivation::Kind::None   ? "conv2d"
                      : act.kind == ConvActivation::Kind::ReLU ? "conv2d_relu"
                                                               : "conv2d_leaky_relu";
-  return record_op(name, y, {x, w}, [x, w, g, y, act](const Tensor& gy_out) {
+  std::optional<SampleBatch> scope;
+  if (const SampleBatch* b = current_sample_batch()) {
+    if (g.N != b->slice.size())
+      throw std::invalid_argument("conv2d: input has " + std::to_string(g.N) + " samples, the sample scope " +
+                                  std::to_string(b->slice.size()));
+    scope = *b;
+  }
+  return record_op(name, y, {x, w}, [x, w, g, y, act, scope](const Tensor& gy_out) {
     Tensor masked;
     if (act.active()) {
       const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
@@ -67,14 +79,36 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       });
     }
     const Tensor& gy = act.active() ? masked : gy_out;
+    if (scope && w.requires_grad()) {
+      dispatch(gy.dtype(), [&](auto t) {
+        using T = decltype(t);
+        kernels::ConvGeom one = g;
+        one.N = 1;
+        const int64_t n = g.N, len = g.w_size();
+        std::vector<T> parts(std::size_t(n * len), T(0));
+        std::vector<T> total(static_cast<std::size_t>(len));
+        for (int64_t k = 0; k < n; ++k) {
+          const T* xk = x.value().data<T>() + k * one.x_size();
+          const T* gk = gy.data<T>() + k * one.y_size();
+          if constexpr (std::is_same_v<T, float>)
+            kernels::conv2d_backward_weights(one, xk, gk, parts.data() + k * len);
+          else
+            kernels::conv2d_backward_weights_ref(one, xk, gk, parts.data() + k * len);
+        }
+        sum_over_samples(*scope, parts.data(), len, total.data());
+        T* dw = w.grad().data<T>();
+        for (int64_t i = 0; i < len; ++i) dw[i] += total[std::size_t(i)];
+      });
+    }
+    const bool per_sample_w = scope.has_value();
     if (gy.dtype() == DType::F32) {
       if (x.requires_grad()) kernels::conv2d_backward_data(g, gy.data<float>(), w.value().data<float>(), x.grad().data<float>());
-      if (w.requires_grad())
+      if (w.requires_grad() && !per_sample_w)
         kernels::conv2d_backward_weights(g, x.value().data<float>(), gy.data<float>(), w.grad().data<float>());
     } else {
       if (x.requires_grad())
         kernels::conv2d_backward_data_ref(g, gy.data<double>(), w.value().data<double>(), x.grad().data<double>());
-      if (w.requires_grad())
+      if (w.requires_grad() && !per_sample_w)
         kernels::conv2d_backward_weights_ref(g, x.value().data<double>(), gy.data<double>(), w.grad().data<double>());
     }
   });

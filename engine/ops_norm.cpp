@@ -1,19 +1,35 @@
 #include "engine/ops_norm.h"
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/sample_scope.h"
 
 namespace mondi {
 
 // Per channel c over the M = N·H·W positions:  μ = Σx/M,  σ² = Σ(x−μ)²/M,  x̂ = (x−μ)/√(σ²+ε),
 // y = γ x̂ + β.  Backward:  dβ = Σ dy,  dγ = Σ dy·x̂,
 // dx = γ/√(σ²+ε) · (dy − dβ/M − x̂·dγ/M).
+// Inside a SampleScope the tensor holds this process's slice of a larger batch: Σx, Σ(x−μ)², Σ dy and
+// Σ dy·x̂ are formed per sample and summed over the whole batch in the fixed tree (engine/sample_scope.h),
+// so M counts every sample of the batch and every process gets the same statistics and gradients.
 Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor running_mean, Tensor running_var,
                      double momentum, double eps, const std::string& layer) {
-  const int64_t C = x.dim(-1), M = x.numel() / C;
+  const int64_t C = x.dim(-1), M_local = x.numel() / C;
+  std::optional<SampleBatch> scope;
+  if (const SampleBatch* b = current_sample_batch()) {
+    if (x.dim(0) != b->slice.size())
+      throw std::invalid_argument(layer + ": input has " + std::to_string(x.dim(0)) + " samples, the sample scope " +
+                                  std::to_string(b->slice.size()));
+    scope = *b;
+  }
+  // Rows per sample, and the positions M over which the statistics run.
+  const int64_t R = x.dim(0) > 0 ? M_local / x.dim(0) : 0;
+  const int64_t M = scope ? R * scope->batch : M_local;
   check_shape(gamma.value(), {C}, "batch_norm gamma");
   check_shape(beta.value(), {C}, "batch_norm beta");
   if (M < 2)
@@ -27,14 +43,32 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
     const T* px = x.value().data<T>();
     std::vector<double> mu(C, 0.0), var(C, 0.0);
     // Channel statistics: rows of C, summed in row order (fixed), per channel in double.
-    for (int64_t m = 0; m < M; ++m)
-      for (int64_t c = 0; c < C; ++c) mu[c] += double(px[m * C + c]);
-    for (int64_t c = 0; c < C; ++c) mu[c] /= double(M);
-    for (int64_t m = 0; m < M; ++m)
-      for (int64_t c = 0; c < C; ++c) {
-        double d = double(px[m * C + c]) - mu[c];
-        var[c] += d * d;
-      }
+    if (!scope) {
+      for (int64_t m = 0; m < M; ++m)
+        for (int64_t c = 0; c < C; ++c) mu[c] += double(px[m * C + c]);
+      for (int64_t c = 0; c < C; ++c) mu[c] /= double(M);
+      for (int64_t m = 0; m < M; ++m)
+        for (int64_t c = 0; c < C; ++c) {
+          double d = double(px[m * C + c]) - mu[c];
+          var[c] += d * d;
+        }
+    } else {
+      const int64_t n = scope->slice.size();
+      std::vector<double> parts(std::size_t(n * C), 0.0);
+      for (int64_t k = 0; k < n; ++k)
+        for (int64_t m = k * R; m < (k + 1) * R; ++m)
+          for (int64_t c = 0; c < C; ++c) parts[std::size_t(k * C + c)] += double(px[m * C + c]);
+      sum_over_samples(*scope, parts.data(), C, mu.data());
+      for (int64_t c = 0; c < C; ++c) mu[c] /= double(M);
+      std::fill(parts.begin(), parts.end(), 0.0);
+      for (int64_t k = 0; k < n; ++k)
+        for (int64_t m = k * R; m < (k + 1) * R; ++m)
+          for (int64_t c = 0; c < C; ++c) {
+            double d = double(px[m * C + c]) - mu[c];
+            parts[std::size_t(k * C + c)] += d * d;
+          }
+      sum_over_samples(*scope, parts.data(), C, var.data());
+    }
     for (int64_t c = 0; c < C; ++c) {
       var[c] /= double(M);
       inv_std[c] = 1.0 / std::sqrt(var[c] + eps);
@@ -44,7 +78,7 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
     T* py = y.data<T>();
     T* ph = xhat.data<T>();
 #pragma omp parallel for schedule(static)
-    for (int64_t m = 0; m < M; ++m)
+    for (int64_t m = 0; m < M_local; ++m)
       for (int64_t c = 0; c < C; ++c) {
         T h = T((double(px[m * C + c]) - mu[c]) * inv_std[c]);
         ph[m * C + c] = h;
@@ -59,17 +93,32 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
       }
     }
   });
-  return record_op("batch_norm", y, {x, gamma, beta}, [x, gamma, beta, xhat, inv_std, C, M](const Tensor& g) {
+  return record_op("batch_norm", y, {x, gamma, beta}, [x, gamma, beta, xhat, inv_std, C, M, M_local, R, scope](const Tensor& g) {
     dispatch(g.dtype(), [&](auto t) {
       using T = decltype(t);
       const T* pg = g.data<T>();
       const T* ph = xhat.data<T>();
       std::vector<double> dbeta(C, 0.0), dgamma(C, 0.0);
-      for (int64_t m = 0; m < M; ++m)
-        for (int64_t c = 0; c < C; ++c) {
-          dbeta[c] += double(pg[m * C + c]);
-          dgamma[c] += double(pg[m * C + c]) * double(ph[m * C + c]);
-        }
+      if (!scope) {
+        for (int64_t m = 0; m < M; ++m)
+          for (int64_t c = 0; c < C; ++c) {
+            dbeta[c] += double(pg[m * C + c]);
+            dgamma[c] += double(pg[m * C + c]) * double(ph[m * C + c]);
+          }
+      } else {
+        // Per sample [dβ | dγ], summed over the batch.
+        const int64_t n = scope->slice.size();
+        std::vector<double> parts(std::size_t(n * 2 * C), 0.0), total(std::size_t(2 * C));
+        for (int64_t k = 0; k < n; ++k)
+          for (int64_t m = k * R; m < (k + 1) * R; ++m)
+            for (int64_t c = 0; c < C; ++c) {
+              parts[std::size_t(k * 2 * C + c)] += double(pg[m * C + c]);
+              parts[std::size_t(k * 2 * C + C + c)] += double(pg[m * C + c]) * double(ph[m * C + c]);
+            }
+        sum_over_samples(*scope, parts.data(), 2 * C, total.data());
+        std::copy(total.begin(), total.begin() + C, dbeta.begin());
+        std::copy(total.begin() + C, total.end(), dgamma.begin());
+      }
       if (gamma.requires_grad())
         for (int64_t c = 0; c < C; ++c) gamma.grad().data<T>()[c] += T(dgamma[c]);
       if (beta.requires_grad())
@@ -78,7 +127,7 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
         const T* pgm = gamma.value().data<T>();
         T* pd = x.grad().data<T>();
 #pragma omp parallel for schedule(static)
-        for (int64_t m = 0; m < M; ++m)
+        for (int64_t m = 0; m < M_local; ++m)
           for (int64_t c = 0; c < C; ++c) {
             double v = double(pgm[c]) * inv_std[c] *
                        (double(pg[m * C + c]) - dbeta[c] / double(M) - double(ph[m * C + c]) * dgamma[c] / double(M));

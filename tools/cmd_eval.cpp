@@ -15,6 +15,7 @@
 #include "engine/file_writer.h"
 #include "engine/npy.h"
 #include "engine/png.h"
+#include "engine/process_group.h"
 #include "tools/command.h"
 #include "tools/flags.h"
 #include "train/data/path_list.h"
@@ -92,7 +93,11 @@ int run(const std::vector<std::string>& args) {
   f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &err_max, 0.5, mondi::cli::above(0, 1e4));
   f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
   if (!f.parse(args)) return f.exit_code();
-  if (!sel_stats.empty()) {
+  // With several processes (mpirun) the checkpoint's inference is split over them
+  // (eval::evaluate_model); everything else, and all output, is rank 0's.
+  const ProcessGroup& pg = ProcessGroup::world();
+  if (pg.rank() != 0 && ckpt.empty()) return 0;
+  if (!sel_stats.empty() && pg.rank() == 0) {
     eval::SelectionStats st = eval::read_selection_stats(sel_stats);
     std::printf("teacher selection by distilled depth (%s):\n%s", sel_stats.c_str(),
                 eval::format_selection_table(st, {}).c_str());
@@ -122,8 +127,10 @@ int run(const std::vector<std::string>& args) {
   if (!csv.empty())
     out << "prediction_list,index,prediction,ground_truth,n_pixels,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_nonpositive\n";
   std::vector<Tensor> gt_maps(gt.size());
-  std::printf("evaluation range (%.3g, %.3g) m, %zu images\n", range.min_depth, range.max_depth, gt.size());
-  std::printf("%-40s %6s %10s %10s %10s %10s\n", "prediction list", "images", "MAE", "RMSE", "iMAE", "iRMSE");
+  if (pg.rank() == 0) {
+    std::printf("evaluation range (%.3g, %.3g) m, %zu images\n", range.min_depth, range.max_depth, gt.size());
+    std::printf("%-40s %6s %10s %10s %10s %10s\n", "prediction list", "images", "MAE", "RMSE", "iMAE", "iRMSE");
+  }
   auto markdown = [&](const std::string& name, const eval::MetricSummary& sm) {
     if (md_file.empty()) return;
     char row[256];
@@ -198,6 +205,7 @@ int run(const std::vector<std::string>& args) {
     data::Dataset ds(dc);
     if (ds.size() != int64_t(gt.size())) throw std::runtime_error("--image_path and --ground_truth_path differ in length");
     eval::ModelEvaluation me = eval::evaluate_model(*net, ds, range, true);
+    if (pg.rank() != 0) return 0;
     for (size_t i = 0; i < me.predictions.size(); ++i) {
       const auto& m = me.per_image[i];
       if (!csv.empty())
@@ -266,6 +274,7 @@ int run(const std::vector<std::string>& args) {
   return 0;
 }
 
-cli::Register reg{"eval", "MAE/RMSE/iMAE/iRMSE of prediction or teacher lists vs ground truth (the reference protocol)", run};
+cli::Register reg{"eval", "MAE/RMSE/iMAE/iRMSE of prediction or teacher lists vs ground truth (the reference protocol)", run,
+                  true};
 
 }  // namespace

@@ -14,6 +14,8 @@
 #include "model/depth_net_io.h"
 #include "model/teachers/teacher.h"
 #include "model/teachers/teacher_output.h"
+#include "engine/process_group.h"
+#include "engine/sample_tree.h"
 #include "tools/command.h"
 #include "tools/flags.h"
 #include "train/data/formats.h"
@@ -161,6 +163,9 @@ int run(const std::vector<std::string>& args) {
   std::map<std::string, std::vector<std::string>> written;
   std::vector<std::vector<std::string>> outputs(sparse.size());  // per frame, per teacher
   std::set<std::string> cleaned;
+  // With several processes (mpirun), each makes the frames rank_slice(frames) and rank 0 alone cleans
+  // folders and writes the lists, so the files are those one process writes.
+  const ProcessGroup& pg = ProcessGroup::world();
   for (std::size_t i = 0; i < sparse.size(); ++i)
     for (auto* t : run_list) {
       const std::string entry = (fs::path(out_dir) / t->name / rel[i]).string();
@@ -170,19 +175,22 @@ int run(const std::vector<std::string>& args) {
       const std::string folder = fs::path(out).parent_path().string();
       if (cleaned.insert(folder).second) {
         fs::create_directories(folder);
-        remove_stale_temps(folder);  // left by an interrupted earlier run
+        if (pg.rank() == 0) remove_stale_temps(folder);  // left by an interrupted earlier run
       }
     }
   // Frames in parallel: each frame is a pure function of its inputs, so the files are byte-identical
   // for any thread count. The kernels inside a teacher then run on the calling thread alone.
   // On a failure the frames after it are skipped; the error reported is the first failing frame's.
-  const int64_t n_frames = int64_t(sparse.size());
+  pg.barrier();  // no process writes before rank 0 has cleaned
+  const SampleRange mine = rank_slice(int64_t(sparse.size()), pg.size(), pg.rank());
+  const int64_t n_frames = mine.hi;
   std::vector<std::string> errors(sparse.size());
   std::atomic<int64_t> first_failed{n_frames}, done{0};
   int64_t shown = 0;  // guarded by the critical section
-  train::Progress progress("teachers", n_frames);
+  train::Progress progress("teachers", mine.size());
+  const bool talk = pg.rank() == 0;
 #pragma omp parallel for schedule(dynamic, 1)
-  for (int64_t fi = 0; fi < n_frames; ++fi) {
+  for (int64_t fi = mine.lo; fi < n_frames; ++fi) {
     if (fi > first_failed.load()) continue;
     const std::size_t i = std::size_t(fi);
     try {
@@ -204,10 +212,12 @@ int run(const std::vector<std::string>& args) {
     }
     const int64_t d = ++done;
 #pragma omp critical(mondi_teachers_progress)
-    if (d > shown) progress.update(shown = d);
+    if (d > shown && talk) progress.update(shown = d);
   }
   if (first_failed.load() < n_frames) throw std::runtime_error(errors[std::size_t(first_failed.load())]);
-  progress.finish();
+  if (talk) progress.finish();
+  pg.barrier();  // every frame of every process is on disk
+  if (pg.rank() != 0) return 0;
   for (auto* t : run_list) {
     std::string lf = list_prefix.empty() ? data::resolve_path(root, (fs::path(out_dir) / (t->name + ".txt")).string())
                                          : list_prefix + "-" + t->name + ".txt";
@@ -219,6 +229,6 @@ int run(const std::vector<std::string>& args) {
 }
 
 cli::Register reg{"teachers", "classical teacher outputs for path lists (nearest, IP-Basic, geodesic, harmonic); --check",
-                  run};
+                  run, true};
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "engine/process_group.h"
 #include "tools/command.h"
 #include "tools/flags.h"
 #include "train/trainer.h"
@@ -332,7 +333,7 @@ int run(const std::vector<std::string>& args) {
 
   train::Trainer trainer(c);
   auto v = trainer.run();
-  if (v) {
+  if (v && ProcessGroup::world().rank() == 0) {
     const auto& m = v->summary.mean;
     std::printf("final validation (%lld images): MAE %.3f mm  RMSE %.3f mm  iMAE %.3f 1/km  iRMSE %.3f 1/km\n",
                 (long long)v->summary.n_images, m.mae, m.rmse, m.imae, m.irmse);
@@ -340,6 +341,6 @@ int run(const std::vector<std::string>& args) {
   return 0;
 }
 
-cli::Register reg{"train", "train the student with monitored distillation (or a baseline ensemble)", run};
+cli::Register reg{"train", "train the student with monitored distillation (or a baseline ensemble)", run, true};
 
 }  // namespace

@@ -77,7 +77,7 @@ Flags::Flags(std::string program, std::string description)
 
 void Flags::add_string(const std::string& n, const std::string& h, std::string* d, std::string def, bool req) {
   *d = def;
-  flags_.push_back({n, h, def, Kind::String, d, req});
+  flags_.push_back({n, h, def, Kind::String, d, req, false, Range{}});
 }
 void Flags::add_int(const std::string& n, const std::string& h, int* d, int def, Range r) {
   *d = def;
@@ -91,12 +91,12 @@ void Flags::add_double(const std::string& n, const std::string& h, double* d, do
 }
 void Flags::add_bool(const std::string& n, const std::string& h, bool* d, bool def) {
   *d = def;
-  flags_.push_back({n, h, def ? "true" : "false", Kind::Bool, d});
+  flags_.push_back({n, h, def ? "true" : "false", Kind::Bool, d, false, false, Range{}});
 }
 void Flags::add_strings(const std::string& n, const std::string& h, std::vector<std::string>* d,
                         std::vector<std::string> def, bool req) {
   *d = def;
-  flags_.push_back({n, h, join(def), Kind::Strings, d, req});
+  flags_.push_back({n, h, join(def), Kind::Strings, d, req, false, Range{}});
 }
 void Flags::add_doubles(const std::string& n, const std::string& h, std::vector<double>* d, std::vector<double> def,
                         Range r) {

@@ -29,8 +29,8 @@ struct Range {
   bool contains(double x) const;
   std::string str() const;
 };
-inline Range between(double lo, double hi) { return {lo, hi}; }
-inline Range above(double lo, double hi) { return {lo, hi, true}; }  // lo < x ≤ hi
+inline Range between(double lo, double hi) { return {lo, hi, false, std::nullopt}; }
+inline Range above(double lo, double hi) { return {lo, hi, true, std::nullopt}; }  // lo < x ≤ hi
 constexpr double kIntMax = 2147483647.0;
 
 class Flags {

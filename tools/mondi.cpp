@@ -4,6 +4,7 @@
 #include <exception>
 #include <string>
 
+#include "engine/process_group.h"
 #include "tools/command.h"
 
 namespace mondi::cli {
@@ -23,25 +24,48 @@ static void usage(FILE* out) {
 }
 
 int main(int argc, char** argv) {
+  mondi::ProcessGroup::init(&argc, &argv);
+  mondi::ProcessGroup& pg = mondi::ProcessGroup::world();
+  auto finish = [&](int rc) {
+    pg.finalize();
+    return rc;
+  };
   if (argc < 2) {
     usage(stderr);
-    return 2;
+    return finish(2);
   }
   std::string name = argv[1];
   if (name == "--help" || name == "-h" || name == "help") {
     usage(stdout);
-    return 0;
+    return finish(0);
   }
   for (auto& c : mondi::cli::registry()) {
     if (c.name != name) continue;
+    if (pg.distributed() && !c.distributed) {
+      if (pg.rank() == 0)
+        std::fprintf(stderr, "mondi %s: runs as one process; of the commands only train, teachers and eval use "
+                             "several (start it without mpirun)\n", name.c_str());
+      return finish(2);
+    }
     try {
-      return c.run(std::vector<std::string>(argv + 2, argv + argc));
+      return finish(c.run(std::vector<std::string>(argv + 2, argv + argc)));
+    } catch (const mondi::CollectiveError& e) {
+      // Every process met the same error: rank 0 says it, all end together.
+      if (pg.rank() == 0) std::fprintf(stderr, "mondi %s: %s\n", name.c_str(), e.what());
+      return finish(1);
     } catch (const std::exception& e) {
+      if (pg.distributed()) {
+        // One process failed: name it and take the whole run down now (the others may be waiting on it).
+        std::fprintf(stderr, "mondi %s: %s: %s\n", name.c_str(), pg.who().c_str(), e.what());
+        pg.abort(1);
+      }
       std::fprintf(stderr, "mondi %s: %s\n", name.c_str(), e.what());
-      return 1;
+      return finish(1);
     }
   }
-  std::fprintf(stderr, "mondi: unknown command '%s'\n\n", name.c_str());
-  usage(stderr);
-  return 2;
+  if (pg.rank() == 0) {
+    std::fprintf(stderr, "mondi: unknown command '%s'\n\n", name.c_str());
+    usage(stderr);
+  }
+  return finish(2);
 }

@@ -14,6 +14,9 @@
 #include "engine/ops.h"
 #include "engine/ops_geometry.h"
 #include "engine/png.h"
+#include "engine/process_group.h"
+#include "engine/sample_scope.h"
+#include "engine/sample_tree.h"
 #include "train/progress.h"
 #include "train/reconstruction.h"
 
@@ -52,8 +55,11 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
                                 "is needed");
   if (cfg_.n_batch < 1) throw std::invalid_argument("--n_batch must be positive");
   cfg_.depth_net.validate();
+  // With several processes, rank 0 alone writes (checkpoints, logs, summaries) and talks.
+  root_ = ProcessGroup::world().rank() == 0;
+  if (!root_) cfg_.quiet = true;
   fs::create_directories(cfg_.checkpoint_path);
-  if (const int n = remove_stale_temps(cfg_.checkpoint_path); n > 0 && !cfg_.quiet)
+  if (const int n = root_ ? remove_stale_temps(cfg_.checkpoint_path) : 0; n > 0 && !cfg_.quiet)
     std::fprintf(stderr, "mondi train: removed %d temporary file(s) left by an interrupted run in %s\n", n,
                  cfg_.checkpoint_path.c_str());
 
@@ -90,139 +96,224 @@ void Trainer::check_training_data() {
   const int streams = train_ds_->stereo() ? 2 : 1;
   std::vector<std::string> why(std::size_t(n * streams));
   std::vector<std::string> error(std::size_t(n * streams));
-  // Reads only the sparse and teacher maps; samples in parallel, results in sample order.
+  // Reads only the sparse and teacher maps; samples in parallel (split over the processes), results
+  // in sample order, the same on every process.
+  const ProcessGroup& pg = ProcessGroup::world();
+  const SampleRange mine = rank_slice(n * streams, pg.size(), pg.rank());
 #pragma omp parallel for schedule(dynamic, 4)
-  for (int64_t k = 0; k < n * streams; ++k) {
+  for (int64_t k = mine.lo; k < mine.hi; ++k) {
     try {
       why[std::size_t(k)] = train_ds_->defect(k / streams, int(k % streams));
     } catch (const std::exception& e) {
       error[std::size_t(k)] = e.what();
     }
   }
+  if (pg.distributed()) {
+    // Each finding as "<k> <0 defect | 1 error> <length> <text>".
+    std::string found;
+    for (int64_t k = mine.lo; k < mine.hi; ++k)
+      for (int kind = 0; kind < 2; ++kind)
+        if (const std::string& t = kind ? error[std::size_t(k)] : why[std::size_t(k)]; !t.empty())
+          found += std::to_string(k) + " " + std::to_string(kind) + " " + std::to_string(t.size()) + " " + t;
+    for (const std::string& part : pg.all_gather(found)) {
+      std::size_t at = 0;
+      while (at < part.size()) {
+        std::size_t e1 = part.find(' ', at), e2 = part.find(' ', e1 + 1), e3 = part.find(' ', e2 + 1);
+        const int64_t k = std::stoll(part.substr(at, e1 - at));
+        const int kind = std::stoi(part.substr(e1 + 1, e2 - e1 - 1));
+        const std::size_t len = std::stoull(part.substr(e2 + 1, e3 - e2 - 1));
+        (kind ? error : why)[std::size_t(k)] = part.substr(e3 + 1, len);
+        at = e3 + 1 + len;
+      }
+    }
+  }
   for (const auto& e : error)
-    if (!e.empty()) throw std::runtime_error(e);
+    if (!e.empty()) throw CollectiveError(e);
   std::vector<int64_t> bad;
   for (int64_t i = 0; i < n; ++i)
     for (int s = 0; s < streams; ++s)
       if (!why[std::size_t(i * streams + s)].empty()) {
         if (!cfg_.skip_bad_samples)
-          throw std::runtime_error(why[std::size_t(i * streams + s)] +
+          throw CollectiveError(why[std::size_t(i * streams + s)] +
                                    "; fix or remove the sample, or pass --skip_bad_samples to drop such samples");
         if (bad.empty() || bad.back() != i) bad.push_back(i);
         if (!cfg_.quiet) std::fprintf(stderr, "mondi train: skipping %s\n", why[std::size_t(i * streams + s)].c_str());
       }
   if (bad.empty()) return;
-  if (int64_t(bad.size()) == n) throw std::runtime_error("every training sample is unusable (see above)");
+  if (int64_t(bad.size()) == n) throw CollectiveError("every training sample is unusable (see above)");
   train_ds_->exclude(bad);
-  std::fprintf(stderr, "mondi train: --skip_bad_samples dropped %zu of %lld training samples; %lld remain\n", bad.size(),
+  if (root_)
+    std::fprintf(stderr, "mondi train: --skip_bad_samples dropped %zu of %lld training samples; %lld remain\n", bad.size(),
                (long long)n, (long long)train_ds_->size());
 }
 
+// A step over a batch of B samples, of which this process holds [first, first + n):
+//   1. the pose network runs on the n samples at once (its batch norm needs the batch; inside a
+//      SampleScope its statistics and weight gradients sum over all B samples in the fixed tree);
+//   2. the student runs forward and backward one sample at a time, on loss_n / B, and each sample's
+//      gradient joins a tree sum over the batch (engine/sample_tree.h) — so the gradient has the same bits
+//      for any number of processes, and only one sample's activations are alive at a time;
+//   3. the pose tape gets the per-sample pose gradients and runs backward;
+//   4. the tree sums are completed across processes and every process takes the same Adam step.
 StepStats Trainer::train_step(const data::Batch& b, int epoch) {
   StepStats st;
   st.epoch = epoch;
-  const int64_t N = b.size();
-  const Tensor& K = b.K;
+  const ProcessGroup& pg = ProcessGroup::world();
+  const int64_t B = b.whole, n_local = b.size();
+  const SampleRange slice{b.first, b.first + n_local};
+  const int M = int(b.teachers.size());
+  if (cfg_.monocular && !b.image_prev.defined()) throw std::runtime_error("monocular supervision needs image triplets");
 
-  // Student forward.
-  Var depth = depth_->forward(constant(b.image), constant(b.sparse_depth), constant(b.validity), K);
-
-  // Poses T_{t→τ} for the temporal views: PoseNet(I_t, I_τ) or the given true poses.
-  std::vector<std::pair<Tensor, Var>> temporal;  // (source image, pose)
+  // 1. Poses T_{t→τ} of the temporal views (previous, next): PoseNet(I_t, I_τ) or the given poses.
+  std::vector<Var> pose_out;
+  std::vector<Tensor> pose_value;
+  std::shared_ptr<TapeSegment> pose_tape;
   if (cfg_.monocular) {
-    if (!b.image_prev.defined()) throw std::runtime_error("monocular supervision needs image triplets");
-    auto pose_for = [&](const Tensor& src, const Tensor& given) -> Var {
-      if (cfg_.use_given_pose) return constant(given);
-      return pose_from_axis_angle(pose_->forward(constant(b.image), constant(src)));
-    };
-    temporal.push_back({b.image_prev, pose_for(b.image_prev, b.T_to_prev)});
-    temporal.push_back({b.image_next, pose_for(b.image_next, b.T_to_next)});
+    if (cfg_.use_given_pose) {
+      pose_value = {b.T_to_prev, b.T_to_next};
+    } else {
+      SampleScope scope({&pg, B, slice});
+      for (const Tensor* src : {&b.image_prev, &b.image_next})
+        pose_out.push_back(pose_from_axis_angle(pose_->forward(constant(b.image), constant(*src))));
+      for (const Var& p : pose_out) pose_value.push_back(p.value());
+      pose_tape = take_tape();
+    }
   }
 
-  // Reconstructions of I_t from every view.
-  std::vector<Reconstruction> recon;
-  for (auto& [src, pose] : temporal)
-    recon.push_back({reconstruct_temporal(depth, src, K, pose), cfg_.loss.w_monocular});
-  const bool have_stereo = cfg_.stereo && b.image_stereo.defined();
-  if (have_stereo) recon.push_back({reconstruct_stereo(depth, b.image_stereo, b.focal_baseline), cfg_.loss.w_stereo});
+  // 2. The student, one sample at a time. Per-sample statistics are summed in the same tree:
+  //    [loss, md, co, st, sm, sz | Σq, pixels, at_lo, at_hi, capped | wins per teacher | wins per (bin, teacher)].
+  enum { kLoss, kMd, kCo, kSt, kSm, kSz, kQ, kPixels, kAtLo, kAtHi, kCapped, kWins };
+  const int64_t n_stats = kWins + M + int64_t(kDepthBins) * M;
+  ParamStore& dparams = depth_->params();
+  TreeSum<float> grad_sum(B, slice, dparams.numel());
+  TreeSum<double> stat_sum(B, slice, n_stats);
+  std::vector<Tensor> pose_grad;
+  for (const Var& p : pose_out) pose_grad.push_back(Tensor::zeros(p.shape()));
+  const bool use_distillation = cfg_.ensemble.method != EnsembleMethod::None;
+  const bool summary_due = cfg_.n_summary > 0 && (step_ + 1) % cfg_.n_summary == 0;
+  const float inv_B = float(1.0 / double(B));
+  for (int64_t k = 0; k < n_local; ++k) {
+    const data::Batch s = data::one_sample(b, k);
+    Var depth = depth_->forward(constant(s.image), constant(s.sparse_depth), constant(s.validity), s.K);
 
-  // Teacher residuals, selection and monitor — constants for backprop.
-  EnsembleResult ens;
-  {
-    NoGrad ng;
-    std::vector<EnsembleView> views;
-    if (have_stereo) {
-      EnsembleView v;
-      v.kind = EnsembleView::Kind::Stereo;
-      v.image = b.image_stereo;
-      v.fb = Tensor::empty({N});
-      for (int64_t n = 0; n < N; ++n)
-        v.fb.data<float>()[n] = b.focal_baseline.data<float>()[2 * n] * b.focal_baseline.data<float>()[2 * n + 1];
-      views.push_back(v);
+    std::vector<std::pair<Tensor, Var>> temporal;  // (source image, pose)
+    if (cfg_.monocular) {
+      const Tensor* src[2] = {&s.image_prev, &s.image_next};
+      for (std::size_t v = 0; v < pose_value.size(); ++v) {
+        Tensor p = pose_value[v].slice_view(k * 16, {1, 4, 4}).clone();
+        temporal.push_back({*src[v], pose_out.empty() ? constant(p) : Var(p, true)});
+      }
     }
-    if (cfg_.monocular && epoch >= cfg_.epoch_pose_for_ensemble)
-      for (auto& [src, pose] : temporal) {
+    std::vector<Reconstruction> recon;
+    for (auto& [src, pose] : temporal)
+      recon.push_back({reconstruct_temporal(depth, src, s.K, pose), cfg_.loss.w_monocular});
+    const bool have_stereo = cfg_.stereo && s.image_stereo.defined();
+    if (have_stereo) recon.push_back({reconstruct_stereo(depth, s.image_stereo, s.focal_baseline), cfg_.loss.w_stereo});
+
+    // Teacher residuals, selection and monitor — constants for backprop.
+    EnsembleResult ens;
+    {
+      NoGrad ng;
+      std::vector<EnsembleView> views;
+      if (have_stereo) {
         EnsembleView v;
-        v.image = src;
-        v.pose = pose.value();
+        v.kind = EnsembleView::Kind::Stereo;
+        v.image = s.image_stereo;
+        v.fb = Tensor::full({1}, double(s.focal_baseline.data<float>()[0] * s.focal_baseline.data<float>()[1]));
         views.push_back(v);
       }
-    ens = select_teachers(cfg_.ensemble, b.image, b.teachers, views, K, b.sparse_depth, b.validity, cfg_.seed,
-                          uint64_t(step_));
+      if (cfg_.monocular && epoch >= cfg_.epoch_pose_for_ensemble)
+        for (auto& [src, pose] : temporal) {
+          EnsembleView v;
+          v.image = src;
+          v.pose = pose.value();
+          views.push_back(v);
+        }
+      ens = select_teachers(cfg_.ensemble, s.image, s.teachers, views, s.K, s.sparse_depth, s.validity, cfg_.seed,
+                            uint64_t(step_));
+    }
+    LossTerms loss = compute_loss(cfg_.loss, depth, s.image, recon, ens, s.sparse_depth, s.validity, use_distillation);
+    dparams.zero_grad();
+    backward(mul_scalar(loss.total, inv_B));
+    grad_sum.add(slice.lo + k, dparams.grads().data<float>());
+    for (std::size_t v = 0; v < pose_grad.size(); ++v) {
+      const Tensor g = temporal[v].second.grad();
+      std::copy(g.data<float>(), g.data<float>() + 16, pose_grad[v].data<float>() + k * 16);
+    }
+
+    std::vector<double> row(std::size_t(n_stats), 0.0);
+    row[kLoss] = loss.total_value, row[kMd] = loss.md, row[kCo] = loss.co, row[kSt] = loss.st;
+    row[kSm] = loss.sm, row[kSz] = loss.sz;
+    {
+      const float* q = ens.monitor.data<float>();
+      double qs = 0;
+      for (int64_t i = 0; i < ens.monitor.numel(); ++i) qs += q[i];
+      row[kQ] = qs;
+      row[kPixels] = double(ens.monitor.numel());
+      const float* d = depth.value().data<float>();
+      const double lo = cfg_.depth_net.min_depth * 1.01, hi = cfg_.depth_net.max_depth * 0.99;
+      int64_t at_lo = 0, at_hi = 0;
+      for (int64_t i = 0; i < depth.value().numel(); ++i) at_lo += d[i] <= lo, at_hi += d[i] >= hi;
+      row[kAtLo] = double(at_lo), row[kAtHi] = double(at_hi), row[kCapped] = double(ens.n_capped);
+    }
+    for (int i = 0; i < M; ++i) row[std::size_t(kWins + i)] = double(ens.wins[std::size_t(i)]);
+    if (!ens.warmup && M > 0) {
+      const float* dbar = ens.distilled.data<float>();
+      const double bin_width = cfg_.depth_net.max_depth / kDepthBins;
+      for (size_t p = 0; p < ens.winner.size(); ++p) {
+        if (ens.winner[p] < 0 || dbar[p] <= 0) continue;
+        const int bin = std::min(kDepthBins - 1, int(dbar[p] / bin_width));
+        row[std::size_t(kWins + M + int64_t(bin) * M + ens.winner[p])] += 1;
+      }
+    }
+    stat_sum.add(slice.lo + k, row.data());
+    st.warmup = ens.warmup;
+    if (summary_due && slice.lo + k == 0) write_summary(s, depth, ens);
   }
 
-  st.loss = compute_loss(cfg_.loss, depth, b.image, recon, ens, b.sparse_depth, b.validity,
-                         cfg_.ensemble.method != EnsembleMethod::None);
+  // 3. The pose network's backward, from the per-sample pose gradients.
+  if (pose_) {
+    pose_->params().zero_grad();
+    put_tape(pose_tape);
+    backward(pose_out, pose_grad);
+  }
 
-  depth_->params().zero_grad();
-  if (pose_) pose_->params().zero_grad();
-  backward(st.loss.total);
-  if (poison_step_ == step_ + 1) depth_->params().grads().data<float>()[0] = std::numeric_limits<float>::quiet_NaN();
+  // 4. Sums over the whole batch, the same on every process.
+  pg.finish(grad_sum, dparams.grads().data<float>());
+  std::vector<double> stats(static_cast<std::size_t>(n_stats));
+  pg.finish(stat_sum, stats.data());
+  st.loss.total_value = stats[kLoss] / double(B);
+  st.loss.md = stats[kMd] / double(B), st.loss.co = stats[kCo] / double(B), st.loss.st = stats[kSt] / double(B);
+  st.loss.sm = stats[kSm] / double(B), st.loss.sz = stats[kSz] / double(B);
+
+  if (poison_step_ == step_ + 1) dparams.grads().data<float>()[0] = std::numeric_limits<float>::quiet_NaN();
   // No update from a non-finite loss or gradient: the weights stay those of the last good step.
   st.nonfinite = std::isfinite(st.loss.total_value) ? "" : "loss (" + std::to_string(st.loss.total_value) + ")";
-  if (st.nonfinite.empty()) st.nonfinite = nonfinite_in(depth_->params().grads(), "depth-net gradient");
+  if (st.nonfinite.empty()) st.nonfinite = nonfinite_in(dparams.grads(), "depth-net gradient");
   if (st.nonfinite.empty() && pose_) st.nonfinite = nonfinite_in(pose_->params().grads(), "pose-net gradient");
   if (!st.nonfinite.empty()) return st;
   opt_depth_->step();
   if (opt_pose_) opt_pose_->step();
 
-  // Statistics.
-  double qsum = 0;
-  const float* q = ens.monitor.data<float>();
-  for (int64_t i = 0; i < ens.monitor.numel(); ++i) qsum += q[i];
-  st.mean_q = qsum / double(ens.monitor.numel());
+  const double pixels = stats[kPixels];
+  st.mean_q = stats[kQ] / pixels;
   int64_t total_wins = 0;
-  for (size_t i = 0; i < ens.wins.size(); ++i) {
-    wins_[i] += ens.wins[i];
-    total_wins += ens.wins[i];
+  for (int i = 0; i < M; ++i) {
+    const int64_t w = int64_t(stats[std::size_t(kWins + i)]);
+    wins_[std::size_t(i)] += w;
+    total_wins += w;
   }
-  for (auto w : ens.wins) st.win_fraction.push_back(total_wins ? double(w) / double(total_wins) : 0.0);
-  if (!ens.warmup && !ens.wins.empty()) {
-    const float* dbar = ens.distilled.data<float>();
-    const double bin_width = cfg_.depth_net.max_depth / kDepthBins;
-    const int M = int(ens.wins.size());
-    for (size_t p = 0; p < ens.winner.size(); ++p) {
-      if (ens.winner[p] < 0 || dbar[p] <= 0) continue;
-      const int bin = std::min(kDepthBins - 1, int(dbar[p] / bin_width));
-      ++depth_bin_wins_[size_t(bin) * M + ens.winner[p]];
-    }
-  }
-  st.warmup = ens.warmup;
-  {
-    const float* d = depth.value().data<float>();
-    const int64_t n = depth.value().numel();
-    const double lo = cfg_.depth_net.min_depth * 1.01, hi = cfg_.depth_net.max_depth * 0.99;
-    int64_t at_lo = 0, at_hi = 0;
-    for (int64_t i = 0; i < n; ++i) at_lo += d[i] <= lo, at_hi += d[i] >= hi;
-    st.at_min_depth = double(at_lo) / double(n);
-    st.at_max_depth = double(at_hi) / double(n);
-    st.capped_targets = double(ens.n_capped) / double(n);
-  }
-  if (cfg_.n_summary > 0 && (step_ + 1) % cfg_.n_summary == 0) write_summary(b, depth, ens);
+  for (int i = 0; i < M; ++i)
+    st.win_fraction.push_back(total_wins ? stats[std::size_t(kWins + i)] / double(total_wins) : 0.0);
+  for (int64_t j = 0; j < int64_t(kDepthBins) * M; ++j) depth_bin_wins_[std::size_t(j)] += int64_t(stats[std::size_t(kWins + M + j)]);
+  st.at_min_depth = stats[kAtLo] / pixels;
+  st.at_max_depth = stats[kAtHi] / pixels;
+  st.capped_targets = stats[kCapped] / pixels;
   return st;
 }
 
 void Trainer::log_row(const StepStats& s) {
+  if (!root_) return;
   if (!csv_.is_open()) {
     std::string header = "step,epoch,loss,loss_md,loss_co,loss_st,loss_sm,loss_sz,mean_q,warmup,lr_depth,lr_pose,"
                          "step_seconds,wait_seconds,skipped,at_min_depth,at_max_depth,capped_targets";
@@ -244,6 +335,7 @@ void Trainer::log_row(const StepStats& s) {
 }
 
 void Trainer::write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens) {
+  if (!root_) return;
   // One PNG per map of the batch's first sample, so a person can look at what the monitor does.
   const fs::path dir = fs::path(cfg_.checkpoint_path) / "summaries" / ("step" + std::to_string(step_ + 1));
   fs::create_directories(dir);
@@ -299,6 +391,7 @@ void Trainer::write_summary(const data::Batch& b, const Var& depth, const Ensemb
 }
 
 void Trainer::write_selection_stats() const {
+  if (!root_) return;
   const int M = int(wins_.size());
   if (M == 0) return;
   const std::string path = (fs::path(cfg_.checkpoint_path) / "selection_stats.csv").string();
@@ -310,7 +403,7 @@ void Trainer::write_selection_stats() const {
   for (int b = 0; b < kDepthBins; ++b) {
     std::snprintf(buf, sizeof buf, "%.3f,%.3f", b * w, (b + 1) * w);
     text += buf;
-    for (int i = 0; i < M; ++i) text += "," + std::to_string(depth_bin_wins_[size_t(b) * M + i]);
+    for (int i = 0; i < M; ++i) (text += ',') += std::to_string(depth_bin_wins_[size_t(b) * M + i]);
     text += "\n";
   }
   write_file_atomic(path, text);
@@ -330,6 +423,19 @@ std::optional<ValidationResult> Trainer::run() {
   lc.batch_size = cfg_.n_batch;
   lc.seed = cfg_.seed;
   lc.background = cfg_.background_loader;
+  const ProcessGroup& pg = ProcessGroup::world();
+  lc.rank = pg.rank();
+  lc.n_ranks = pg.size();
+  if (pg.distributed()) {
+    // Every process needs a sample of every batch (the pose network's batch norm runs on each).
+    const int64_t n = train_ds_->size(), last = n % cfg_.n_batch == 0 ? cfg_.n_batch : n % cfg_.n_batch;
+    if (std::min<int64_t>(cfg_.n_batch, n) < pg.size() || last < pg.size())
+      throw std::invalid_argument("--n_batch " + std::to_string(cfg_.n_batch) + " with " + std::to_string(pg.size()) +
+                                  " processes: every batch needs at least one sample per process, but " +
+                                  std::to_string(n) + " training samples leave " +
+                                  std::to_string(std::min<int64_t>(last, n)) +
+                                  " in the last batch of an epoch; use fewer processes or change the data");
+  }
   data::BatchLoader loader(*train_ds_, &augmenter, lc);
   const int64_t per_epoch = loader.batches_per_epoch();
   const int n_epochs = cfg_.lr_depth.last_epoch();
@@ -347,6 +453,7 @@ std::optional<ValidationResult> Trainer::run() {
     // A resumed run replays the steps after its checkpoint: drop their rows so no step is logged
     // twice. A fresh run starts fresh logs.
     // (A run resumed at its last step validates that step again, so its row goes too.)
+    if (!root_) continue;
     if (!cfg_.resume_path.empty())
       trim_csv_log(path, std::string(log) == "validation.csv" && step_ >= total ? step_ - 1 : step_);
     else if (fs::is_regular_file(path)) fs::remove(path);
@@ -371,13 +478,13 @@ std::optional<ValidationResult> Trainer::run() {
         best_ = m;
         save_checkpoint((fs::path(cfg_.checkpoint_path) / "best.mondi").string());
       }
-      if (!val_log.is_open())
+      if (root_ && !val_log.is_open())
         val_log = LogFile((fs::path(cfg_.checkpoint_path) / "validation.csv").string(),
                           "step,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_images,best");
       char row[256];
       std::snprintf(row, sizeof row, "%lld,%.3f,%.3f,%.3f,%.3f,%lld,%d", (long long)step_, m.mae, m.rmse, m.imae,
                     m.irmse, (long long)v.summary.n_images, int(is_best));
-      val_log.append_line(row);
+      if (root_) val_log.append_line(row);
       if (!cfg_.quiet)
         std::fprintf(stderr, "\nvalidation step %lld: MAE %.2f RMSE %.2f iMAE %.2f iRMSE %.2f%s\n", (long long)step_,
                      m.mae, m.rmse, m.imae, m.irmse, is_best ? " (best)" : "");
@@ -434,12 +541,14 @@ std::optional<ValidationResult> Trainer::run() {
           }
           kept += last_checkpoint_.empty() ? "; no periodic checkpoint was written by this run"
                                            : "; the last periodic checkpoint is " + last_checkpoint_;
-          throw std::runtime_error("non-finite " + s.nonfinite + " at step " + std::to_string(step_ + 1) +
+          // Every process meets this step's reduced loss and gradient, so all end here together.
+          throw CollectiveError("non-finite " + s.nonfinite + " at step " + std::to_string(step_ + 1) +
                                    "; no update was applied. " + kept +
                                    ". Lower the learning rate, check the inputs, or pass --skip_nonfinite_steps");
         }
         ++skipped_steps_;
-        std::fprintf(stderr, "\nmondi train: step %lld: non-finite %s, update skipped (%lld skipped so far)\n",
+        if (root_)
+          std::fprintf(stderr, "\nmondi train: step %lld: non-finite %s, update skipped (%lld skipped so far)\n",
                      (long long)step_, s.nonfinite.c_str(), (long long)skipped_steps_);
       }
       if (cfg_.n_log > 0 && step_ % cfg_.n_log == 0) log_row(s);
@@ -456,7 +565,7 @@ std::optional<ValidationResult> Trainer::run() {
   }
   checkpoint_and_validate(true);
   if (!cfg_.quiet) progress.finish();
-  if (skipped_steps_ > 0)
+  if (skipped_steps_ > 0 && root_)
     std::fprintf(stderr, "mondi train: %lld step(s) had a non-finite loss or gradient and were skipped\n",
                  (long long)skipped_steps_);
   return last_val;

@@ -116,6 +116,7 @@ class Trainer {
   std::unique_ptr<model::PoseNet> pose_;
   std::unique_ptr<Adam> opt_depth_, opt_pose_;
   int64_t step_ = 0;
+  bool root_ = true;  // rank 0 (or the only process): the one that writes files
   std::vector<int64_t> wins_;  // selection statistics since the last checkpoint
   // Pixels won per (distilled-depth bin, teacher) over the whole run (the paper's Fig. 3).
   static constexpr int kDepthBins = 16;

@@ -20,6 +20,7 @@ std::string exact(double x) {
 }  // namespace
 
 void Trainer::save_checkpoint(const std::string& path) const {
+  if (!root_) return;  // every process holds the same state; rank 0 writes it
   model::Checkpoint c;
   c.meta["format"] = "mondi-train";
   c.meta["step"] = std::to_string(step_);

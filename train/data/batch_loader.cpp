@@ -1,5 +1,7 @@
 #include "train/data/batch_loader.h"
 
+#include "engine/sample_tree.h"
+
 #include <algorithm>
 #include <cstring>
 #include <numeric>
@@ -48,6 +50,7 @@ Batch collate(const std::vector<Sample>& samples) {
   };
   Batch b;
   for (const Sample& s : samples) b.indices.push_back(s.index), b.streams.push_back(s.stream);
+  b.whole = int64_t(samples.size());
   b.image = stack(gather(&Sample::image), {N, H, W, 3}, 255.0f);
   if (s0.has_triplet()) {
     b.image_prev = stack(gather(&Sample::image_prev), {N, H, W, 3}, 255.0f);
@@ -82,6 +85,34 @@ Batch collate(const std::vector<Sample>& samples) {
   return b;
 }
 
+Batch one_sample(const Batch& b, int64_t k) {
+  if (k < 0 || k >= b.size()) throw std::out_of_range("one_sample: sample " + std::to_string(k) + " of " +
+                                                      std::to_string(b.size()));
+  auto pick = [k](const Tensor& t) -> Tensor {
+    if (!t.defined()) return t;
+    Shape s = t.shape();
+    s[0] = 1;
+    return t.slice_view(k * shape_numel(s), s).clone();
+  };
+  Batch o;
+  o.epoch = b.epoch;
+  o.batch_index = b.batch_index;
+  o.indices = {b.indices[std::size_t(k)]};
+  o.streams = {b.streams[std::size_t(k)]};
+  o.whole = 1;
+  o.image = pick(b.image), o.image_prev = pick(b.image_prev), o.image_next = pick(b.image_next);
+  o.image_stereo = pick(b.image_stereo);
+  o.sparse_depth = pick(b.sparse_depth), o.validity = pick(b.validity), o.ground_truth = pick(b.ground_truth);
+  for (const Tensor& t : b.teachers) o.teachers.push_back(pick(t));
+  o.K = pick(b.K);
+  if (!b.K64.empty()) o.K64 = {b.K64[std::size_t(k)]};
+  o.focal_baseline = pick(b.focal_baseline);
+  o.has_pose = b.has_pose;
+  o.T_to_prev = pick(b.T_to_prev), o.T_to_next = pick(b.T_to_next);
+  if (!b.draws.empty()) o.draws = {b.draws[std::size_t(k)]};
+  return o;
+}
+
 std::vector<int64_t> epoch_order(uint64_t seed, int epoch, int64_t n, bool shuffle) {
   std::vector<int64_t> order(static_cast<std::size_t>(n));
   std::iota(order.begin(), order.end(), int64_t(0));
@@ -99,6 +130,8 @@ BatchLoader::BatchLoader(const Dataset& dataset, const Augmenter* augmenter, Loa
   if (augmenter) aug_.emplace(*augmenter);
   if (cfg_.batch_size < 1) throw std::invalid_argument("batch loader: batch_size must be >= 1");
   if (cfg_.prefetch < 1) throw std::invalid_argument("batch loader: prefetch must be >= 1");
+  if (cfg_.n_ranks < 1 || cfg_.rank < 0 || cfg_.rank >= cfg_.n_ranks)
+    throw std::invalid_argument("batch loader: rank " + std::to_string(cfg_.rank) + " of " + std::to_string(cfg_.n_ranks));
   if (aug_ && aug_->config().random_swap && !ds_.stereo())
     throw std::invalid_argument("batch loader: the left/right swap augmentation needs a stereo dataset");
 }
@@ -116,9 +149,10 @@ Batch BatchLoader::make_batch(const std::vector<int64_t>& order, int epoch, int6
     throw std::out_of_range("batch loader: batch " + std::to_string(b) + " out of range [0, " +
                             std::to_string(batches_per_epoch()) + ")");
   const int64_t begin = b * cfg_.batch_size, end = std::min<int64_t>(begin + cfg_.batch_size, ds_.size());
+  const SampleRange mine = rank_slice(end - begin, cfg_.n_ranks, cfg_.rank);
   std::vector<Sample> samples;
   std::vector<AugmentDraws> draws;
-  for (int64_t k = begin; k < end; ++k) {
+  for (int64_t k = begin + mine.lo; k < begin + mine.hi; ++k) {
     const int64_t i = order[std::size_t(k)];
     Sample s = ds_.load(i, aug_ && aug_->swap(epoch, i) ? 1 : 0);
     draws.push_back(aug_ ? aug_->apply(s, epoch, i, p_aug) : AugmentDraws{});
@@ -127,6 +161,8 @@ Batch BatchLoader::make_batch(const std::vector<int64_t>& order, int epoch, int6
   Batch batch = collate(samples);
   batch.epoch = epoch;
   batch.batch_index = b;
+  batch.whole = end - begin;
+  batch.first = mine.lo;
   batch.draws = std::move(draws);
   return batch;
 }

@@ -24,6 +24,8 @@ struct Batch {
   int epoch = 0;
   int64_t batch_index = 0;
   std::vector<int64_t> indices;  // dataset indices of the samples, in batch order
+  // With several processes a Batch holds the samples [first, first + size()) of a batch of `whole`.
+  int64_t whole = 0, first = 0;
   std::vector<int> streams;      // camera used as "0" per sample
   Tensor image, image_prev, image_next, image_stereo;  // [N][H][W][3] in [0, 1] (/255); prev/next/stereo may be undefined
   Tensor sparse_depth, validity, ground_truth;          // [N][H][W][1]; ground_truth may be undefined
@@ -37,6 +39,9 @@ struct Batch {
   int64_t size() const { return int64_t(indices.size()); }
 };
 
+// Sample k of `b` as a batch of one (tensors copied; whole = 1, first = 0).
+Batch one_sample(const Batch& b, int64_t k);
+
 // Stacks samples of equal size (throws naming the offending image otherwise); images are divided by 255.
 Batch collate(const std::vector<Sample>& samples);
 
@@ -49,6 +54,8 @@ struct LoaderConfig {
   uint64_t seed = 0;
   bool background = true;  // decode + augment in a loader thread
   int prefetch = 2;        // finished batches the queue may hold
+  // Data parallelism: load only rank_slice(batch, n_ranks, rank) of each batch (engine/sample_tree.h).
+  int rank = 0, n_ranks = 1;
 };
 
 class BatchLoader {

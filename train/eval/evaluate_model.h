@@ -18,6 +18,8 @@ struct ModelEvaluation {
 };
 
 // `on_image(i, n)` is called after each image (progress). The dataset needs a ground-truth list.
+// Launched on several processes (engine/process_group.h), each runs rank_slice(frames) of the images;
+// every process gets per_image and summary in frame order, and rank 0 alone gets the predictions.
 ModelEvaluation evaluate_model(const model::DepthNet& net, const data::Dataset& ds, EvalRange range,
                                bool keep_predictions = false,
                                const std::function<void(int64_t, int64_t)>& on_image = nullptr);
