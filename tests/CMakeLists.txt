@@ -20,9 +20,15 @@ foreach(src ${test_srcs})
 endforeach()
 
 # These drive the built `mondi` binary the way a user does (tests/cli_fixture.h).
-foreach(name test_cli test_robustness)
+foreach(name test_cli test_robustness test_mpi)
   if(TARGET mondi AND TARGET ${name})
     add_dependencies(${name} mondi)
     target_compile_definitions(${name} PRIVATE MONDI_BIN="$<TARGET_FILE:mondi>")
   endif()
 endforeach()
+# test_mpi launches `mondi` with mpirun; without MPI it skips.
+if(MONDI_MPI AND MPI_C_FOUND)
+  target_compile_definitions(test_mpi PRIVATE MONDI_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+else()
+  target_compile_definitions(test_mpi PRIVATE MONDI_MPIEXEC="")
+endif()
