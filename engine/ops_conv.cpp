@@ -85,19 +85,21 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
         kernels::ConvGeom one = g;
         one.N = 1;
         const int64_t n = g.N, len = g.w_size();
-        std::vector<T> parts(std::size_t(n * len), T(0));
-        std::vector<T> total(static_cast<std::size_t>(len));
+        // Pool-allocated (engine/allocator.h), so a training loop reuses the memory instead of faulting it in.
+        Tensor parts_t = Tensor::zeros({n, len}, gy.dtype()), total_t = Tensor::empty({len}, gy.dtype());
+        T* parts = parts_t.data<T>();
+        T* total = total_t.data<T>();
         for (int64_t k = 0; k < n; ++k) {
           const T* xk = x.value().data<T>() + k * one.x_size();
           const T* gk = gy.data<T>() + k * one.y_size();
           if constexpr (std::is_same_v<T, float>)
-            kernels::conv2d_backward_weights(one, xk, gk, parts.data() + k * len);
+            kernels::conv2d_backward_weights(one, xk, gk, parts + k * len);
           else
-            kernels::conv2d_backward_weights_ref(one, xk, gk, parts.data() + k * len);
+            kernels::conv2d_backward_weights_ref(one, xk, gk, parts + k * len);
         }
-        sum_over_samples(*scope, parts.data(), len, total.data());
+        sum_over_samples(*scope, parts, len, total);
         T* dw = w.grad().data<T>();
-        for (int64_t i = 0; i < len; ++i) dw[i] += total[std::size_t(i)];
+        for (int64_t i = 0; i < len; ++i) dw[i] += total[i];
       });
     }
     const bool per_sample_w = scope.has_value();

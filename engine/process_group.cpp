@@ -54,63 +54,65 @@ void bcast(T* p, int64_t n, int root) {
 }
 #endif
 
-// The node of `nodes` that starts at `lo`.
 template <class T>
-typename TreeSum<T>::Node& node_at(std::vector<typename TreeSum<T>::Node>& nodes, int64_t lo) {
-  for (auto& n : nodes)
-    if (n.range.lo == lo) return n;
-  throw std::logic_error("ProcessGroup::finish: no tree node starts at sample " + std::to_string(lo));
+bool differ(const std::vector<FrontierNode<T>>& nodes, const std::vector<SampleRange>& ranges) {
+  if (nodes.size() != ranges.size()) return true;
+  for (std::size_t k = 0; k < ranges.size(); ++k)
+    if (!(nodes[k].range == ranges[k])) return true;
+  return false;
 }
 
 template <class T>
-void finish_impl(const ProcessGroup& g, TreeSum<T>& sum, T* out) {
-  const int64_t B = sum.batch(), L = sum.length();
-  if (!sum.complete()) throw std::logic_error("ProcessGroup::finish: the tree sum is missing samples");
-  if (!(sum.slice() == rank_slice(B, g.size(), g.rank())))
-    throw std::logic_error("ProcessGroup::finish: the slice is not this rank's");
-  auto& nodes = sum.nodes();
+void finish_impl(const ProcessGroup& g, int64_t B, std::vector<FrontierNode<T>> nodes, int64_t L, T* out) {
+  const SampleRange mine = rank_slice(B, g.size(), g.rank());
+  if (differ(nodes, frontier_of(B, mine)))
+    throw std::logic_error("ProcessGroup::finish: the nodes are not this rank's frontier");
   if (B == 0) {
     std::fill(out, out + L, T(0));
     return;
   }
   if (!g.distributed()) {
-    std::copy(nodes.at(0).value.begin(), nodes.at(0).value.end(), out);
+    std::copy(nodes.at(0).data, nodes.at(0).data + L, out);
     return;
   }
 #ifdef MONDI_WITH_MPI
+  auto at = [&](int64_t lo) -> std::size_t {
+    for (std::size_t k = 0; k < nodes.size(); ++k)
+      if (nodes[k].range.lo == lo) return k;
+    throw std::logic_error("ProcessGroup::finish: no tree node starts at sample " + std::to_string(lo));
+  };
   const std::vector<TreeMerge> merges = cross_slice_merges(B, g.size());
-  std::vector<T> incoming;
+  static thread_local std::vector<T> incoming;  // kept: a training loop does not fault it in every step
   for (std::size_t k = 0; k < merges.size(); ++k) {
     const TreeMerge& m = merges[k];
     const int tag = int(k % 32000);
     if (g.rank() == m.right_rank && g.rank() != m.left_rank) {
-      auto& r = node_at<T>(nodes, m.mid);
-      send(r.value.data(), L, m.left_rank, tag);
-      nodes.erase(nodes.begin() + (&r - nodes.data()));
+      const std::size_t r = at(m.mid);
+      send(nodes[r].data, L, m.left_rank, tag);
+      nodes.erase(nodes.begin() + std::ptrdiff_t(r));
     } else if (g.rank() == m.left_rank) {
-      auto& l = node_at<T>(nodes, m.lo);
-      const T* r;
-      std::size_t r_index = nodes.size();
+      const std::size_t l = at(m.lo);
+      const T* rv;
+      std::size_t r = nodes.size();
       if (m.right_rank == g.rank()) {
-        auto& rn = node_at<T>(nodes, m.mid);
-        r = rn.value.data();
-        r_index = std::size_t(&rn - nodes.data());
+        r = at(m.mid);
+        rv = nodes[r].data;
       } else {
         incoming.resize(std::size_t(L));
         recv(incoming.data(), L, m.right_rank, tag);
-        r = incoming.data();
+        rv = incoming.data();
       }
-      T* lv = l.value.data();
+      T* lv = nodes[l].data;
 #pragma omp parallel for schedule(static) if (L > (1 << 16))
-      for (int64_t i = 0; i < L; ++i) lv[i] += r[i];
-      l.range.hi = m.hi;
-      if (r_index < nodes.size()) nodes.erase(nodes.begin() + std::ptrdiff_t(r_index));
+      for (int64_t i = 0; i < L; ++i) lv[i] += rv[i];
+      nodes[l].range.hi = m.hi;
+      if (r < nodes.size()) nodes.erase(nodes.begin() + std::ptrdiff_t(r));
     }
   }
   // The root lives with the owner of sample 0.
   int root = 0;
   while (rank_slice(B, g.size(), root).size() == 0) ++root;
-  if (g.rank() == root) std::copy(node_at<T>(nodes, 0).value.begin(), node_at<T>(nodes, 0).value.end(), out);
+  if (g.rank() == root) std::copy(nodes[at(0)].data, nodes[at(0)].data + L, out);
   bcast(out, L, root);
 #endif
 }
@@ -149,8 +151,14 @@ std::string ProcessGroup::who() const {
   return distributed() ? "rank " + std::to_string(rank_) + " of " + std::to_string(size_) : std::string();
 }
 
-void ProcessGroup::finish(TreeSum<float>& sum, float* out) const { finish_impl(*this, sum, out); }
-void ProcessGroup::finish(TreeSum<double>& sum, double* out) const { finish_impl(*this, sum, out); }
+void ProcessGroup::finish(int64_t batch, const std::vector<FrontierNode<float>>& nodes, int64_t length,
+                          float* out) const {
+  finish_impl(*this, batch, nodes, length, out);
+}
+void ProcessGroup::finish(int64_t batch, const std::vector<FrontierNode<double>>& nodes, int64_t length,
+                          double* out) const {
+  finish_impl(*this, batch, nodes, length, out);
+}
 
 std::vector<std::string> ProcessGroup::all_gather(const std::string& mine) const {
   if (!distributed()) return {mine};

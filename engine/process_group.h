@@ -34,10 +34,15 @@ class ProcessGroup {
   // "rank 1 of 4" (empty for a single process), for messages.
   std::string who() const;
 
-  // Completes a tree sum over a batch whose slices are rank_slice(batch, size(), r): writes the sum over
-  // every sample, in the fixed tree association, to out[0 … length) on every process. `sum` is consumed.
-  void finish(TreeSum<float>& sum, float* out) const;
-  void finish(TreeSum<double>& sum, double* out) const;
+  // Completes a tree sum over a batch whose slices are rank_slice(batch, size(), r): from this process's
+  // frontier nodes (TreeSum::frontier, fold_in_place), writes the sum over every sample, in the fixed
+  // tree association, to out[0 … length) on every process. The nodes' buffers are overwritten.
+  void finish(int64_t batch, const std::vector<FrontierNode<float>>& nodes, int64_t length, float* out) const;
+  void finish(int64_t batch, const std::vector<FrontierNode<double>>& nodes, int64_t length, double* out) const;
+  template <class T>
+  void finish(TreeSum<T>& sum, T* out) const {
+    finish(sum.batch(), sum.frontier(), sum.length(), out);
+  }
 
   // Every process's bytes, in rank order: on every process (all_gather) or on `root` only (gather;
   // the others get an empty vector).

@@ -20,13 +20,11 @@ SampleScope::~SampleScope() { g_current = prev_; }
 const SampleBatch* current_sample_batch() { return g_current; }
 
 template <class T>
-void sum_over_samples(const SampleBatch& b, const T* parts, int64_t length, T* out) {
-  TreeSum<T> sum(b.batch, b.slice, length);
-  for (int64_t k = 0; k < b.slice.size(); ++k) sum.add(b.slice.lo + k, parts + k * length);
-  b.group->finish(sum, out);
+void sum_over_samples(const SampleBatch& b, T* parts, int64_t length, T* out) {
+  b.group->finish(b.batch, fold_in_place(b.batch, b.slice, parts, length), length, out);
 }
 
-template void sum_over_samples(const SampleBatch&, const float*, int64_t, float*);
-template void sum_over_samples(const SampleBatch&, const double*, int64_t, double*);
+template void sum_over_samples(const SampleBatch&, float*, int64_t, float*);
+template void sum_over_samples(const SampleBatch&, double*, int64_t, double*);
 
 }  // namespace mondi

@@ -35,8 +35,9 @@ class SampleScope {
 const SampleBatch* current_sample_batch();
 
 // out[0 … length) = Σ over every sample of the batch of its partial, in the tree association; `parts`
-// holds this process's partials, [slice.size()][length] row-major. Collective when distributed.
+// holds this process's partials, [slice.size()][length] row-major, and is used as scratch.
+// Collective when distributed.
 template <class T>
-void sum_over_samples(const SampleBatch& b, const T* parts, int64_t length, T* out);
+void sum_over_samples(const SampleBatch& b, T* parts, int64_t length, T* out);
 
 }  // namespace mondi

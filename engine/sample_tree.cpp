@@ -82,12 +82,44 @@ std::vector<TreeMerge> cross_slice_merges(int64_t batch, int n_ranks) {
   return out;
 }
 
+namespace {
+
+// dst[i] += src[i]: elementwise, so any split over threads gives the same bits.
 template <class T>
-TreeSum<T>::TreeSum(int64_t batch, SampleRange slice, int64_t length)
-    : batch_(batch), length_(length), next_(slice.lo), slice_(slice) {
-  if (batch < 0 || length < 0 || slice.lo < 0 || slice.hi < slice.lo || slice.hi > batch)
+void add_into(T* dst, const T* src, int64_t n) {
+#pragma omp parallel for schedule(static) if (n > (1 << 16))
+  for (int64_t i = 0; i < n; ++i) dst[i] += src[i];
+}
+
+}  // namespace
+
+template <class T>
+TreeSum<T>::TreeSum(int64_t batch, SampleRange slice, int64_t length) : batch_(0), length_(length), next_(0) {
+  if (length < 0) throw std::invalid_argument("TreeSum: negative length");
+  reset(batch, slice);
+}
+
+template <class T>
+void TreeSum<T>::reset(int64_t batch, SampleRange slice) {
+  if (batch < 0 || slice.lo < 0 || slice.hi < slice.lo || slice.hi > batch)
     throw std::invalid_argument("TreeSum: slice [" + std::to_string(slice.lo) + ", " + std::to_string(slice.hi) +
                                 ") of a batch of " + std::to_string(batch));
+  for (Node& n : stack_) spare_.push_back(std::move(n.value));
+  stack_.clear();
+  batch_ = batch, slice_ = slice, next_ = slice.lo;
+}
+
+template <class T>
+void TreeSum<T>::merge_top() {
+  while (stack_.size() >= 2) {
+    Node& left = stack_[stack_.size() - 2];
+    Node& right = stack_.back();
+    if (!is_tree_node(batch_, left.range.lo, right.range.hi)) break;
+    add_into(left.value.data(), right.value.data(), length_);
+    left.range.hi = right.range.hi;
+    spare_.push_back(std::move(right.value));
+    stack_.pop_back();
+  }
 }
 
 template <class T>
@@ -96,27 +128,47 @@ void TreeSum<T>::add(int64_t sample, const T* partial) {
     throw std::logic_error("TreeSum::add: sample " + std::to_string(sample) + " out of order (expected " +
                            std::to_string(next_) + ")");
   ++next_;
+  if (!stack_.empty() && is_tree_node(batch_, stack_.back().range.lo, sample + 1)) {
+    // The leaf is the right child of a node whose left child is complete: add it there directly.
+    add_into(stack_.back().value.data(), partial, length_);
+    stack_.back().range.hi = sample + 1;
+    merge_top();
+    return;
+  }
   Node leaf;
   if (!spare_.empty()) {
-    leaf = std::move(spare_.back());
+    leaf.value = std::move(spare_.back());
     spare_.pop_back();
   }
   leaf.range = {sample, sample + 1};
-  leaf.value.assign(partial, partial + length_);
+  leaf.value.resize(std::size_t(length_));
+  std::copy(partial, partial + length_, leaf.value.begin());
   stack_.push_back(std::move(leaf));
-  while (stack_.size() >= 2) {
-    Node& left = stack_[stack_.size() - 2];
-    Node& right = stack_.back();
-    if (!is_tree_node(batch_, left.range.lo, right.range.hi)) break;
-    T* l = left.value.data();
-    const T* r = right.value.data();
-    const int64_t n = length_;
-#pragma omp parallel for schedule(static) if (n > (1 << 16))
-    for (int64_t i = 0; i < n; ++i) l[i] += r[i];
-    left.range.hi = right.range.hi;
-    spare_.push_back(std::move(right));
-    stack_.pop_back();
+}
+
+template <class T>
+std::vector<FrontierNode<T>> TreeSum<T>::frontier() {
+  if (!complete()) throw std::logic_error("TreeSum::frontier: samples missing");
+  std::vector<FrontierNode<T>> f;
+  for (Node& n : stack_) f.push_back({n.range, n.value.data()});
+  return f;
+}
+
+template <class T>
+std::vector<FrontierNode<T>> fold_in_place(int64_t batch, SampleRange slice, T* parts, int64_t length) {
+  std::function<void(int64_t, int64_t)> fold = [&](int64_t a, int64_t b) {
+    if (b - a < 2) return;
+    const int64_t m = tree_split(a, b);
+    fold(a, m);
+    fold(m, b);
+    add_into(parts + (a - slice.lo) * length, parts + (m - slice.lo) * length, length);
+  };
+  std::vector<FrontierNode<T>> f;
+  for (const SampleRange& n : frontier_of(batch, slice)) {
+    fold(n.lo, n.hi);
+    f.push_back({n, parts + (n.lo - slice.lo) * length});
   }
+  return f;
 }
 
 template <class T>
@@ -135,6 +187,8 @@ std::vector<T> tree_sum_reference(const std::vector<std::vector<T>>& leaves) {
 
 template class TreeSum<float>;
 template class TreeSum<double>;
+template std::vector<FrontierNode<float>> fold_in_place(int64_t, SampleRange, float*, int64_t);
+template std::vector<FrontierNode<double>> fold_in_place(int64_t, SampleRange, double*, int64_t);
 template std::vector<float> tree_sum_reference(const std::vector<std::vector<float>>&);
 template std::vector<double> tree_sum_reference(const std::vector<std::vector<double>>&);
 

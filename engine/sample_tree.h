@@ -43,31 +43,49 @@ struct TreeMerge {
 };
 std::vector<TreeMerge> cross_slice_merges(int64_t batch, int n_ranks);
 
-// Streams the leaves of one process's slice (in sample order) and keeps its frontier nodes.
+// A node of a process's frontier: the sum over `range`, `data[0 … length)` (writable: merges add into it).
+template <class T>
+struct FrontierNode {
+  SampleRange range;
+  T* data = nullptr;
+};
+
+// Streams the leaves of one process's slice (in sample order) and keeps its frontier nodes. A leaf
+// whose left sibling is complete is added straight into it, so at most ⌈log₂ B⌉ + 1 buffers exist;
+// they are kept across reset() so a training loop does not fault fresh memory in every step.
 template <class T>
 class TreeSum {
  public:
-  struct Node {
-    SampleRange range;
-    std::vector<T> value;
-  };
   TreeSum(int64_t batch, SampleRange slice, int64_t length);
 
+  // Starts over for a batch (and slice) of these sizes, keeping the buffers.
+  void reset(int64_t batch, SampleRange slice);
   // Adds sample `sample`'s partial (length() values); samples must come in order slice.lo, lo+1, ….
   void add(int64_t sample, const T* partial);
   int64_t length() const { return length_; }
   int64_t batch() const { return batch_; }
   SampleRange slice() const { return slice_; }
   bool complete() const { return next_ == slice_.hi; }
-  // The frontier once complete(): the maximal tree nodes inside the slice with their values.
-  std::vector<Node>& nodes() { return stack_; }
+  // The frontier once complete(): the maximal tree nodes inside the slice, left to right.
+  std::vector<FrontierNode<T>> frontier();
 
  private:
+  struct Node {
+    SampleRange range;
+    std::vector<T> value;
+  };
+  void merge_top();
   int64_t batch_, length_, next_;
   SampleRange slice_;
   std::vector<Node> stack_;
-  std::vector<Node> spare_;  // buffers of merged nodes, reused
+  std::vector<std::vector<T>> spare_;
 };
+
+// In place over contiguous partials: `parts` holds samples slice.lo … slice.hi − 1 of a batch of
+// `batch`, [slice.size()][length]. Folds each frontier node into the rows of its first sample and
+// returns the frontier (pointing into `parts`).
+template <class T>
+std::vector<FrontierNode<T>> fold_in_place(int64_t batch, SampleRange slice, T* parts, int64_t length);
 
 // The tree sum of `leaves` (leaf i = sample i), by the definition above; for tests.
 template <class T>

@@ -24,7 +24,11 @@ std::vector<std::vector<float>> random_leaves(int64_t B, int64_t L, uint64_t see
   std::vector<std::vector<float>> v(static_cast<std::size_t>(B), std::vector<float>(static_cast<std::size_t>(L)));
   uint64_t c = 0;
   for (auto& leaf : v)
-    for (auto& x : leaf) x = float((rng.uniform(c++) - 0.5) * std::pow(10.0, 8.0 * rng.uniform(c++)));
+    for (auto& x : leaf) {
+      const double sign = rng.uniform(c) - 0.5, scale = std::pow(10.0, 8.0 * rng.uniform(c + 1));
+      x = float(sign * scale);
+      c += 2;
+    }
   return v;
 }
 
@@ -38,9 +42,17 @@ std::vector<float> sum_over_simulated_ranks(const std::vector<std::vector<float>
     for (int64_t i = s.lo; i < s.hi; ++i) t.add(i, leaves[std::size_t(i)].data());
     REQUIRE(t.complete());
     std::vector<SampleRange> expect = frontier_of(B, s);
-    REQUIRE(t.nodes().size() == expect.size());
-    for (std::size_t k = 0; k < expect.size(); ++k) CHECK(t.nodes()[k].range == expect[k]);
-    for (auto& n : t.nodes()) held[std::size_t(r)][n.range.lo] = {n.range.hi, n.value};
+    const auto nodes = t.frontier();
+    REQUIRE(nodes.size() == expect.size());
+    for (std::size_t k = 0; k < expect.size(); ++k) CHECK(nodes[k].range == expect[k]);
+    for (auto& n : nodes) held[std::size_t(r)][n.range.lo] = {n.range.hi, std::vector<float>(n.data, n.data + L)};
+    // The same frontier folded in place over contiguous partials.
+    std::vector<float> flat;
+    for (int64_t i = s.lo; i < s.hi; ++i) flat.insert(flat.end(), leaves[std::size_t(i)].begin(), leaves[std::size_t(i)].end());
+    const auto in_place = fold_in_place(B, s, flat.data(), L);
+    REQUIRE(in_place.size() == nodes.size());
+    for (std::size_t k = 0; k < nodes.size(); ++k)
+      CHECK(std::memcmp(in_place[k].data, nodes[k].data, std::size_t(L) * sizeof(float)) == 0);
   }
   for (const TreeMerge& m : cross_slice_merges(B, n_ranks)) {
     auto& left = held[std::size_t(m.left_rank)].at(m.lo);
@@ -106,6 +118,19 @@ TEST_CASE("a tree sum has the same bits for every split of the batch over proces
     }
   }
   CHECK(association_matters);
+}
+
+TEST_CASE("TreeSum::reset reuses the buffers and gives the same sums") {
+  const auto leaves = random_leaves(7, 5, 3);
+  TreeSum<float> t(7, {0, 7}, 5);
+  std::vector<float> a(5), b(5);
+  for (int64_t i = 0; i < 7; ++i) t.add(i, leaves[std::size_t(i)].data());
+  ProcessGroup::world().finish(t, a.data());
+  t.reset(7, {0, 7});
+  for (int64_t i = 0; i < 7; ++i) t.add(i, leaves[std::size_t(i)].data());
+  ProcessGroup::world().finish(t, b.data());
+  CHECK(same_bits(a, b));
+  CHECK(same_bits(a, tree_sum_reference(leaves)));
 }
 
 TEST_CASE("TreeSum refuses samples out of order or outside its slice") {

@@ -185,7 +185,10 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
   enum { kLoss, kMd, kCo, kSt, kSm, kSz, kQ, kPixels, kAtLo, kAtHi, kCapped, kWins };
   const int64_t n_stats = kWins + M + int64_t(kDepthBins) * M;
   ParamStore& dparams = depth_->params();
-  TreeSum<float> grad_sum(B, slice, dparams.numel());
+  // Kept across steps, so its buffers are not faulted in anew each time.
+  if (!grad_sum_) grad_sum_ = std::make_unique<TreeSum<float>>(B, slice, dparams.numel());
+  grad_sum_->reset(B, slice);
+  TreeSum<float>& grad_sum = *grad_sum_;
   TreeSum<double> stat_sum(B, slice, n_stats);
   std::vector<Tensor> pose_grad;
   for (const Var& p : pose_out) pose_grad.push_back(Tensor::zeros(p.shape()));

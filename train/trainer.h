@@ -13,6 +13,7 @@
 
 #include "engine/adam.h"
 #include "engine/file_writer.h"
+#include "engine/sample_tree.h"
 #include "train/eval/evaluate_model.h"
 #include "model/depth_net.h"
 #include "model/posenet.h"
@@ -117,6 +118,7 @@ class Trainer {
   std::unique_ptr<Adam> opt_depth_, opt_pose_;
   int64_t step_ = 0;
   bool root_ = true;  // rank 0 (or the only process): the one that writes files
+  std::unique_ptr<TreeSum<float>> grad_sum_;  // the student's gradient over a batch's samples
   std::vector<int64_t> wins_;  // selection statistics since the last checkpoint
   // Pixels won per (distilled-depth bin, teacher) over the whole run (the paper's Fig. 3).
   static constexpr int kDepthBins = 16;
