@@ -59,7 +59,8 @@ int run(const std::vector<std::string>& args) {
                "--teacher_paths adds a positive-congruence report: the fraction of pixels where the prediction beats\n"
                "every teacher, and per teacher the negative-flip rate (pixels the teacher gets within\n"
                "--congruence_tolerance relative error that the prediction does not). --selection_stats draws the\n"
-               "teacher-selection histogram over depth ranges of a trained run (the paper's Fig. 3).");
+               "teacher-selection histogram over depth ranges of a trained run (the paper's Fig. 3).\n"
+               "Under mpirun -np P the --checkpoint inference is split over the processes; rank 0 writes everything.");
   std::vector<std::string> preds;
   std::string gt_list, range_s, csv, err_dir, root;
   double min_d = -1, max_d = -1, gt_scale = 256, pred_scale = 256, err_max = 0.5;

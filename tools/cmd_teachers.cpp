@@ -88,7 +88,8 @@ int run(const std::vector<std::string>& args) {
                "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).\n"
                "List entries (and --output_path) are relative to --root, like the input lists.\n"
                "--checkpoint adds a trained model of this project (mondi train) as one more teacher, named\n"
-               "--checkpoint_name; it needs --image_path and --intrinsics_path.");
+               "--checkpoint_name; it needs --image_path and --intrinsics_path.\n"
+               "Under mpirun -np P the frames are split over the processes; the files are those one process writes.");
   std::vector<std::string> methods, check;
   std::string image_list, sparse_list, K_list, out_dir, list_prefix, root;
   bool mask = false, skip_existing = false;

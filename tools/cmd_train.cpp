@@ -38,7 +38,10 @@ const char* kDescription =
     "rates, timing, skipped = 1 for a step whose update was skipped, the fractions of predicted pixels at the\n"
     "depth bounds and of capped targets), validation.csv, checkpoint-<step>.mondi,\n"
     "last.mondi, best.mondi, summaries/step<N>/*.png. Every file is replaced atomically; --resume trims both\n"
-    "logs to the resumed step, so replayed steps are never logged twice; a fresh run starts fresh logs.";
+    "logs to the resumed step, so replayed steps are never logged twice; a fresh run starts fresh logs.\n"
+    "\n"
+    "Under mpirun -np P (docs/distributed.md) each process trains on its slice of every batch (--n_batch\n"
+    "stays the global batch) and rank 0 writes the outputs; the checkpoint has the same bytes for any P.";
 
 std::vector<int> to_1based(const std::vector<int>& v) {
   std::vector<int> o;
