@@ -36,17 +36,21 @@ constexpr int64_t kPiece = int64_t(1) << 28;
 
 template <class T>
 void send(const T* p, int64_t n, int to, int tag) {
-  for (int64_t o = 0; o < n || (n == 0 && o == 0); o += kPiece) {
-    MPI_Send(p + o, int(std::min(kPiece, n - o)), mpi_type<T>(), to, tag, MPI_COMM_WORLD);
-    if (n == 0) break;
-  }
+  int64_t o = 0;
+  do {
+    const int c = int(std::min(kPiece, n - o));
+    MPI_Send(p + o, c, mpi_type<T>(), to, tag, MPI_COMM_WORLD);
+    o += c;
+  } while (o < n);
 }
 template <class T>
 void recv(T* p, int64_t n, int from, int tag) {
-  for (int64_t o = 0; o < n || (n == 0 && o == 0); o += kPiece) {
-    MPI_Recv(p + o, int(std::min(kPiece, n - o)), mpi_type<T>(), from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-    if (n == 0) break;
-  }
+  int64_t o = 0;
+  do {
+    const int c = int(std::min(kPiece, n - o));
+    MPI_Recv(p + o, c, mpi_type<T>(), from, tag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    o += c;
+  } while (o < n);
 }
 template <class T>
 void bcast(T* p, int64_t n, int root) {

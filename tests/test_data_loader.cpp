@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "data_fixture.h"
+#include "engine/sample_tree.h"
 #include "train/data/batch_loader.h"
 
 using namespace mondi;
@@ -119,6 +120,44 @@ TEST_CASE("batches: shapes, last partial batch kept, /255 images, deterministic 
   CHECK(same_batch(tail[0], e2[1]));
   CHECK(same_batch(tail[1], e2[2]));
   std::filesystem::remove_all(s.dir);
+}
+
+TEST_CASE("a rank's loader holds its slice of each batch, and one_sample cuts a batch into samples") {
+  TinySet s = make_tiny_set("loader_ranks", 7, 12, 14, 2, true);
+  Dataset ds(tiny_config(s, true));
+  AugmentConfig cfg = AugmentConfig::kitti_reference();
+  cfg.crop_height = 8, cfg.crop_width = 10;
+  Augmenter aug(cfg, 11);
+  LoaderConfig lc;
+  lc.batch_size = 3;
+  lc.seed = 21;
+  lc.background = false;
+  BatchLoader whole(ds, &aug, lc);
+  const auto all = run_epoch(whole, 2);
+  for (int ranks = 1; ranks <= 3; ++ranks)
+    for (int r = 0; r < ranks; ++r) {
+      LoaderConfig mine = lc;
+      mine.rank = r, mine.n_ranks = ranks;
+      BatchLoader part(ds, &aug, mine);
+      const auto got = run_epoch(part, 2);
+      REQUIRE(got.size() == all.size());
+      for (std::size_t b = 0; b < all.size(); ++b) {
+        const SampleRange sl = rank_slice(all[b].size(), ranks, r);
+        CHECK(got[b].whole == all[b].size());
+        CHECK(got[b].first == sl.lo);
+        REQUIRE(got[b].size() == sl.size());
+        // Each sample the rank holds is that sample of the whole batch, augmentation included.
+        for (int64_t k = 0; k < sl.size(); ++k) {
+          Batch x = one_sample(got[b], k), y = one_sample(all[b], sl.lo + k);
+          x.batch_index = y.batch_index;
+          CHECK(same_batch(x, y));
+        }
+      }
+    }
+  CHECK_THROWS(one_sample(all[0], 3));
+  LoaderConfig bad = lc;
+  bad.rank = 2, bad.n_ranks = 2;
+  CHECK_THROWS(BatchLoader(ds, &aug, bad));
 }
 
 TEST_CASE("loader thread errors are rethrown in the consumer; shutdown mid-epoch is clean") {

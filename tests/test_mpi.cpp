@@ -6,6 +6,8 @@
 #include <iterator>
 
 #include "cli_fixture.h"
+#include "engine/png.h"
+#include "train/data/path_list.h"
 
 using namespace mondi::cli_test;
 
@@ -73,6 +75,68 @@ TEST_CASE("mpirun train: 2 ranks write the checkpoint 1 rank writes; it resumes 
   mpi_ok(2, "train " + posenet_flags(resumed) + " --max_steps 2");
   ok("train " + posenet_flags(resumed) + " --max_steps 4 --resume " + (resumed / "last.mondi").string());
   CHECK(bytes(one / "last.mondi") == bytes(resumed / "last.mondi"));
+}
+
+TEST_CASE("mpirun train: KITTI stereo + monocular with the left/right swap gives the 1-rank checkpoint") {
+  if (!have_mpi()) return;
+  const fs::path d = work() / "mpi_kitti";
+  ok("synth --mode kitti --output_path " + d.string() +
+     " --seed 6 --n_train 4 --n_val 0 --n_test 0 --height 64 --width 208 --samples_per_sequence 4 --quiet");
+  const std::string k = (d / "training/kitti/kitti_train_").string();
+  for (const std::string s : {"left", "right"})
+    ok("teachers --method nearest ip_basic --image_path " + k + "images_" + s + ".txt --sparse_depth_path " + k +
+       "sparse_depth_" + s + ".txt --output_path " + (d / ("teachers_" + s)).string() + " --output_list_prefix " + k +
+       "teacher_output_" + s);
+  std::string cams;
+  for (int c = 0; c < 2; ++c) {
+    const std::string s = c == 0 ? "left" : "right", i = std::to_string(c);
+    cams += " --train_image" + i + "_path " + k + "images_" + s + ".txt --train_sparse_depth" + i + "_path " + k +
+            "sparse_depth_" + s + ".txt --train_intrinsics" + i + "_path " + k + "intrinsics_" + s +
+            ".txt --train_focal_length_baseline" + i + "_path " + k + "focal_length_baseline_" + s +
+            ".txt --train_teacher_output" + i + "_paths " + k + "teacher_output_" + s + "-nearest.txt " + k +
+            "teacher_output_" + s + "-ip_basic.txt";
+  }
+  auto flags = [&](const fs::path& out) {
+    return "train --dataset kitti --supervision_types monocular stereo --augmentation_random_swap" + cams +
+           " --n_height 64 --n_width 208 --n_batch 4 --min_pool_sizes_sparse_to_dense_pool 5 7"
+           " --max_pool_sizes_sparse_to_dense_pool 9 --epoch_pose_for_ensemble 1 --max_steps 3 --n_checkpoint 0"
+           " --quiet --checkpoint_path " + out.string();
+  };
+  ok(flags(d / "one"));
+  mpi_ok(2, flags(d / "two"));
+  CHECK(bytes(d / "one" / "last.mondi") == bytes(d / "two" / "last.mondi"));
+}
+
+TEST_CASE("mpirun train: the start-up scan is split over the ranks and every rank drops the same samples") {
+  if (!have_mpi()) return;
+  // Teacher 0's map of sample 3 (found by rank 1 of 2) is all zero.
+  const std::string tr = (void_set() / "training/void/void_train").string();
+  const fs::path d = work() / "mpi_scan";
+  fs::create_directories(d);
+  mondi::data::PathList t0 = mondi::data::read_path_list(tr + "_teacher_output_60-nearest.txt");
+  mondi::Tensor z = mondi::read_depth_png(t0.paths[3]);
+  std::fill(z.data<float>(), z.data<float>() + z.numel(), 0.0f);
+  mondi::write_depth_png((d / "zero_teacher.png").string(), z);
+  std::vector<std::string> paths = t0.paths;
+  paths[3] = (d / "zero_teacher.png").string();
+  mondi::data::write_path_list((d / "teacher0.txt").string(), paths);
+  auto flags = [&](const fs::path& out) {
+    std::string f = posenet_flags(out);
+    const std::string orig = tr + "_teacher_output_60-nearest.txt";
+    f.replace(f.find(orig), orig.size(), (d / "teacher0.txt").string());
+    // 5 samples remain: one batch of 5, split 2 + 3 (the ranks need not divide the batch).
+    f.replace(f.find("--n_batch 2"), 11, "--n_batch 5");
+    return f + " --max_steps 2";
+  };
+  Result r = mpi(2, "train " + flags(d / "refused"));
+  INFO(r.out);
+  CHECK(r.code == 1);
+  CHECK(r.out.find("teacher0.txt:4") != std::string::npos);
+  CHECK(r.out.find("teacher0.txt:4") == r.out.rfind("teacher0.txt:4"));  // said once, by rank 0
+  CHECK(!fs::exists(d / "refused" / "last.mondi"));
+  ok("train " + flags(d / "one") + " --skip_bad_samples");
+  mpi_ok(2, "train " + flags(d / "two") + " --skip_bad_samples");
+  CHECK(bytes(d / "one" / "last.mondi") == bytes(d / "two" / "last.mondi"));
 }
 
 TEST_CASE("mpirun train: a rank that fails ends every rank, names itself and leaves no checkpoint") {

@@ -158,7 +158,8 @@ Batch BatchLoader::make_batch(const std::vector<int64_t>& order, int epoch, int6
     draws.push_back(aug_ ? aug_->apply(s, epoch, i, p_aug) : AugmentDraws{});
     samples.push_back(std::move(s));
   }
-  Batch batch = collate(samples);
+  // A rank whose slice of a short last batch is empty gets a batch of no samples.
+  Batch batch = samples.empty() ? Batch{} : collate(samples);
   batch.epoch = epoch;
   batch.batch_index = b;
   batch.whole = end - begin;
