@@ -143,14 +143,6 @@ void ProcessGroup::init(int* argc, char*** argv) {
 
 ProcessGroup& ProcessGroup::world() { return g_world; }
 
-bool ProcessGroup::mpi_available() {
-#ifdef MONDI_WITH_MPI
-  return true;
-#else
-  return false;
-#endif
-}
-
 std::string ProcessGroup::who() const {
   return distributed() ? "rank " + std::to_string(rank_) + " of " + std::to_string(size_) : std::string();
 }

@@ -25,8 +25,6 @@ class ProcessGroup {
   // PMIX_RANK); call once, first thing in main. Without mpirun, or without MPI, it does nothing.
   static void init(int* argc, char*** argv);
   static ProcessGroup& world();
-  // Built with MPI support?
-  static bool mpi_available();
 
   int rank() const { return rank_; }
   int size() const { return size_; }

@@ -38,6 +38,24 @@ std::vector<Batch> run_epoch(BatchLoader& loader, int epoch, double p_aug = 1.0,
   return out;
 }
 
+// 7 samples at 12x14 with 2 teachers, cropped to 8x10 by the KITTI augmentation, batches of 3.
+struct LoaderSetup {
+  TinySet set;
+  Dataset ds;
+  Augmenter aug;
+  LoaderConfig lc;
+  explicit LoaderSetup(const std::string& name)
+      : set(make_tiny_set(name, 7, 12, 14, 2, true)), ds(tiny_config(set, true)), aug(crop_8x10(), 11) {
+    lc.batch_size = 3;
+    lc.seed = 21;
+  }
+  static AugmentConfig crop_8x10() {
+    AugmentConfig cfg = AugmentConfig::kitti_reference();
+    cfg.crop_height = 8, cfg.crop_width = 10;
+    return cfg;
+  }
+};
+
 }  // namespace
 
 TEST_CASE("epoch order: a permutation, a pure function of (seed, epoch)") {
@@ -52,14 +70,10 @@ TEST_CASE("epoch order: a permutation, a pure function of (seed, epoch)") {
 }
 
 TEST_CASE("batches: shapes, last partial batch kept, /255 images, deterministic with and without the thread") {
-  TinySet s = make_tiny_set("loader", 7, 12, 14, 2, true);
-  Dataset ds(tiny_config(s, true));
-  AugmentConfig cfg = AugmentConfig::kitti_reference();
-  cfg.crop_height = 8, cfg.crop_width = 10;
-  Augmenter aug(cfg, 11);
-  LoaderConfig lc;
-  lc.batch_size = 3;
-  lc.seed = 21;
+  const LoaderSetup setup("loader");
+  const Dataset& ds = setup.ds;
+  const Augmenter& aug = setup.aug;
+  LoaderConfig lc = setup.lc;
   lc.background = true;
   BatchLoader bg(ds, &aug, lc);
   CHECK(bg.batches_per_epoch() == 3);
@@ -119,18 +133,14 @@ TEST_CASE("batches: shapes, last partial batch kept, /255 images, deterministic 
   REQUIRE(tail.size() == 2);
   CHECK(same_batch(tail[0], e2[1]));
   CHECK(same_batch(tail[1], e2[2]));
-  std::filesystem::remove_all(s.dir);
+  std::filesystem::remove_all(setup.set.dir);
 }
 
 TEST_CASE("a rank's loader holds its slice of each batch, and one_sample cuts a batch into samples") {
-  TinySet s = make_tiny_set("loader_ranks", 7, 12, 14, 2, true);
-  Dataset ds(tiny_config(s, true));
-  AugmentConfig cfg = AugmentConfig::kitti_reference();
-  cfg.crop_height = 8, cfg.crop_width = 10;
-  Augmenter aug(cfg, 11);
-  LoaderConfig lc;
-  lc.batch_size = 3;
-  lc.seed = 21;
+  const LoaderSetup setup("loader_ranks");
+  const Dataset& ds = setup.ds;
+  const Augmenter& aug = setup.aug;
+  LoaderConfig lc = setup.lc;
   lc.background = false;
   BatchLoader whole(ds, &aug, lc);
   const auto all = run_epoch(whole, 2);
@@ -158,6 +168,7 @@ TEST_CASE("a rank's loader holds its slice of each batch, and one_sample cuts a 
   LoaderConfig bad = lc;
   bad.rank = 2, bad.n_ranks = 2;
   CHECK_THROWS(BatchLoader(ds, &aug, bad));
+  std::filesystem::remove_all(setup.set.dir);
 }
 
 TEST_CASE("loader thread errors are rethrown in the consumer; shutdown mid-epoch is clean") {
