@@ -3,7 +3,6 @@
 #include <stdexcept>
 
 #include "engine/ops.h"
-#include "model/camera_coordinates.h"
 
 namespace mondi::model {
 
@@ -66,6 +65,7 @@ EncoderOutput KBEncoder::forward(const Var& image, const Var& depth, const Tenso
   const int64_t H = image.dim(1), W = image.dim(2);
   const int64_t H1 = (H + 1) / 2, W1 = (W + 1) / 2;
   const DType dt = image.dtype();
+  const Tensor K_dt = K.to(dt);
   Var I = image, D = depth, F;
   if (has_conv0_) {
     I = conv0_image_(image, act_, slope_);
@@ -77,9 +77,9 @@ EncoderOutput KBEncoder::forward(const Var& image, const Var& depth, const Tenso
     Var skip;
     if (L.kb) {
       const int64_t h = I.dim(1), w = I.dim(2);
-      double sx = double(w) / double(W), sy = double(h) / double(H);
-      if (intrinsics_bug_ && i >= 2) sx = double(W1) / double(W), sy = double(H1) / double(H);
-      Var X = constant(camera_coordinates(K, h, w, i == 0 ? 1.0 : sx, i == 0 ? 1.0 : sy, dt));
+      const Tensor K_l = intrinsics_for_level(K_dt, int(i), int(H), int(W), int(h), int(w), int(H1), int(W1),
+                                              intrinsics_bug_);
+      Var X = constant(camera_coords(K_l, int(K.dim(0)), int(h), int(w)));
       Var Dn = L.depth(concat({D, X}, -1), act_, slope_);
       Var z = L.z(D, act_, slope_);
       Var xyz = mul(X, z);

@@ -10,7 +10,6 @@
 #include "engine/gradcheck.h"
 #include "engine/rng.h"
 #include "engine/ops.h"
-#include "model/camera_coordinates.h"
 #include "model/depth_net.h"
 #include "model/param_table.h"
 #include "model/posenet.h"
@@ -122,17 +121,6 @@ TEST_CASE("S2D pools equal brute force on odd sizes") {
           ++checked;
         }
   CHECK(checked == N * H * W * 4);
-}
-
-TEST_CASE("camera coordinates are K^-1 [u v 1]") {
-  Tensor K = Tensor::from({1, 3, 3}, std::vector<float>{500, 0, 320, 0, 400, 240, 0, 0, 1});
-  Tensor X = camera_coordinates(K, 4, 5, 0.5, 0.25, DType::F64);
-  // K_l = [[250, 0, 160], [0, 100, 60], [0, 0, 1]]
-  CHECK(X.at({0, 3, 2, 0}) == doctest::Approx((2 - 160.0) / 250.0));
-  CHECK(X.at({0, 3, 2, 1}) == doctest::Approx((3 - 60.0) / 100.0));
-  CHECK(X.at({0, 3, 2, 2}) == doctest::Approx(1.0));
-  Tensor S = Tensor::from({1, 3, 3}, std::vector<float>{1, 2, 3, 2, 4, 6, 0, 0, 1});
-  CHECK_THROWS_AS(camera_coordinates(S, 2, 2, 1, 1, DType::F32), std::invalid_argument);
 }
 
 namespace {

@@ -2,7 +2,10 @@
 // projection), float32 ops against the float64 ops, shape errors.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 #include <stdexcept>
 
 #include "engine/gradcheck.h"
@@ -132,4 +135,46 @@ TEST_CASE("float32 ops agree with the float64 (reference-kernel) ops; shape erro
   CHECK(Kl.at({0, 0, 1}) == K.at({0, 0, 1}));
   Tensor X = camera_coords(K, N, 3, 4);
   CHECK(X.at({1, 2, 3, 2}) == doctest::Approx(1.0));
+}
+
+// The KB layers' camera coordinates X = K_l⁻¹[u v 1]ᵀ at each encoder level (the corrected default
+// and the reference's level-1 scale), against the closed-form inverse of a pinhole K with skew:
+//   X = ((u − cx − s·(v − cy)/fy) / fx, (v − cy) / fy, 1),  fx, cx scaled by w_l/W and fy, cy by h_l/H.
+TEST_CASE("per-level camera coordinates against the closed-form pinhole inverse") {
+  for (auto [H, W] : {std::pair{448, 576}, std::pair{375, 1241}}) {
+    const int N = 2;
+    Tensor K = intrinsics(N, H, W);
+    std::vector<std::pair<int, int>> sizes = {{H, W}};
+    for (int l = 1; l <= 5; ++l) sizes.push_back({(sizes.back().first + 1) / 2, (sizes.back().second + 1) / 2});
+    const auto [h1, w1] = sizes[1];
+    for (bool bug : {false, true})
+      for (int l = 0; l <= 5; ++l) {
+        const auto [h, w] = sizes[l];
+        Tensor Kl = intrinsics_for_level(K, l, H, W, h, w, h1, w1, bug);
+        Tensor X = camera_coords(Kl, N, h, w);
+        Tensor Xf = camera_coords(intrinsics_for_level(K.to(DType::F32), l, H, W, h, w, h1, w1, bug), N, h, w);
+        const double sx = l == 0 ? 1.0 : bug ? double(w1) / W : double(w) / W;
+        const double sy = l == 0 ? 1.0 : bug ? double(h1) / H : double(h) / H;
+        double worst = 0, worst_f = 0;
+        for (int n = 0; n < N; ++n) {
+          const double* k = K.data<double>() + 9 * n;
+          const double fx = k[0] * sx, s = k[1], cx = k[2] * sx, fy = k[4] * sy, cy = k[5] * sy;
+          for (int v = 0; v < h; v += 7)
+            for (int u = 0; u < w; u += 5) {
+              const double e[3] = {(u - cx - s * (v - cy) / fy) / fx, (v - cy) / fy, 1.0};
+              for (int c = 0; c < 3; ++c) {
+                worst = std::max(worst, std::fabs(X.at({n, v, u, c}) - e[c]));
+                worst_f = std::max(worst_f, std::fabs(Xf.at({n, v, u, c}) - e[c]));
+              }
+            }
+        }
+        INFO("H×W " << H << "×" << W << " level " << l << (bug ? " (reference bug)" : ""));
+        CHECK(worst <= 1e-12);
+        CHECK(worst_f <= 1e-5);
+      }
+  }
+  Tensor S = Tensor::from({1, 3, 3}, std::vector<float>{1, 2, 3, 2, 4, 6, 0, 0, 1});
+  CHECK_THROWS_WITH_AS(camera_coords(S, 1, 2, 2), doctest::Contains("sample 0"), std::invalid_argument);
+  Tensor Nan = Tensor::from({1, 3, 3}, std::vector<float>{NAN, 0, 1, 0, 1, 1, 0, 0, 1});
+  CHECK_THROWS_AS(camera_coords(Nan, 1, 2, 2), std::invalid_argument);
 }
