@@ -7,6 +7,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "engine/crc32.h"
 #include "engine/file_reader.h"
 #include "engine/file_writer.h"
 
@@ -25,21 +26,6 @@ std::runtime_error png_error(const std::string& path, const std::string& what) {
 }
 
 constexpr uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-
-// CRC-32 (ISO 3309, polynomial 0xEDB88320 reflected), as PNG chunks require.
-uint32_t crc32(const uint8_t* p, std::size_t n, uint32_t crc = 0xFFFFFFFFu) {
-  static const std::array<uint32_t, 256> table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  for (std::size_t i = 0; i < n; ++i) crc = table[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
-  return crc;
-}
 
 // Largest image the readers accept: 16384 on a side and 2^26 pixels (8× a 16-megapixel frame's
 // pixel count would be far beyond any depth-completion input); files up to 512 MiB.
@@ -80,8 +66,7 @@ PngInfo validate(const std::string& path, const std::string& buf) {
     const std::string name(type, 4);
     const auto* data = reinterpret_cast<const uint8_t*>(r.take(len, "chunk " + name + " (declared " + std::to_string(len) + " bytes)"));
     const uint32_t stored = r.be32("CRC of chunk " + name);
-    const uint32_t actual = crc32(reinterpret_cast<const uint8_t*>(type), 4);
-    if ((crc32(data, len, actual) ^ 0xFFFFFFFFu) != stored) r.fail("CRC mismatch in chunk " + name + " at byte " + std::to_string(at) + " (file damaged)");
+    if (crc32(data, len, crc32(type, 4)) != stored) r.fail("CRC mismatch in chunk " + name + " at byte " + std::to_string(at) + " (file damaged)");
     if (index == 0 && name != "IHDR") r.fail("first chunk is " + name + ", not IHDR");
     if (name == "IHDR") {
       if (have_ihdr) r.fail("second IHDR chunk");
@@ -148,7 +133,7 @@ void put_chunk(std::vector<uint8_t>& out, const char type[4], const uint8_t* dat
   std::size_t start = out.size();
   out.insert(out.end(), type, type + 4);
   if (n) out.insert(out.end(), data, data + n);
-  put_be32(out, crc32(out.data() + start, n + 4) ^ 0xFFFFFFFFu);
+  put_be32(out, crc32(out.data() + start, n + 4));
 }
 
 // PNG filter selection per row among None (0), Sub (1) and Up (2) by the minimum sum of |residual|

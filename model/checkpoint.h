@@ -30,8 +30,6 @@ struct Checkpoint {
   std::string meta_or(const std::string& key, const std::string& fallback) const;
 };
 
-uint32_t crc32(const void* data, std::size_t n, uint32_t crc = 0);
-
 void save_checkpoint(const std::string& path, const Checkpoint& ckpt);
 Checkpoint load_checkpoint(const std::string& path);
 

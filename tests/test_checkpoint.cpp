@@ -8,6 +8,7 @@
 #include <fstream>
 #include <vector>
 
+#include "engine/crc32.h"
 #include "engine/adam.h"
 #include "engine/ops.h"
 #include "model/checkpoint.h"

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "data_fixture.h"
+#include "engine/crc32.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
@@ -268,9 +269,9 @@ Bytes forged_checkpoint(const std::vector<int64_t>& dims, uint64_t nbytes, const
   pod(uint8_t(dims.size()));
   for (int64_t d : dims) pod(d);
   pod(nbytes);
-  pod(model::crc32(data.data(), data.size()));
+  pod(crc32(data.data(), data.size()));
   b += data;
-  const uint32_t crc = model::crc32(b.data(), b.size());
+  const uint32_t crc = crc32(b.data(), b.size());
   b += "MONDIEND";
   pod(crc);
   return b;
