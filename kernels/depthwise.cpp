@@ -106,7 +106,7 @@ void depthwise_backward_weights(const ConvGeom& g, const float* x, const float* 
   const int rpc = (R + kMaxChunks - 1) / kMaxChunks;  // output rows per chunk
   const int nc = (R + rpc - 1) / rpc;
   const long wsz = long(T) * C;
-  float* part = thread_scratch(7).get(size_t(nc * wsz));
+  float* part = thread_scratch(ScratchSlot::DepthwiseWgradPartials).get(size_t(nc * wsz));
   const int ncb = (C + L - 1) / L;
 #pragma omp parallel for schedule(dynamic, 1) if (g.macs() > 1e5)
   for (int it = 0; it < nc * ncb; ++it) {

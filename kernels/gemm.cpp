@@ -38,7 +38,7 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
   const int np = int(panels.size());
   std::vector<long> off(np + 1, 0);
   for (int p = 0; p < np; ++p) off[p + 1] = off[p] + long(K) * panels[p].nr();
-  float* bpack = thread_scratch(0).get(size_t(off[np]) + 1);
+  float* bpack = thread_scratch(ScratchSlot::GemmPackedB).get(size_t(off[np]) + 1);
   const double work = double(M) * N * K;
 #pragma omp parallel for schedule(static) if (work > 1e5 && np > 1)
   for (int p = 0; p < np; ++p) pack_b(panels[p], K, B, brs, bcs, bpack + off[p]);
@@ -52,7 +52,7 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
     const int mr = pn.mr();
     const float* a[kMaxMR];
     float* c[kMaxMR];
-    float* apack = rows ? nullptr : thread_scratch(1).get(size_t(K) * mr + 1);
+    float* apack = rows ? nullptr : thread_scratch(ScratchSlot::GemmPackedA).get(size_t(K) * mr + 1);
     const int mend = std::min(M, (blk + 1) * kRowBlock);
     for (int m0 = blk * kRowBlock; m0 < mend; m0 += mr) {
       const int mrows = std::min(mr, mend - m0);

@@ -22,9 +22,9 @@ float* Scratch::get(size_t n) {
   return p_;
 }
 
-Scratch& thread_scratch(int slot) {
-  thread_local Scratch slots[8];
-  return slots[slot];
+Scratch& thread_scratch(ScratchSlot slot) {
+  thread_local Scratch slots[int(ScratchSlot::Count)];
+  return slots[int(slot)];
 }
 
 const float* zeros(size_t n) {

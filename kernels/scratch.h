@@ -20,8 +20,22 @@ class Scratch {
   size_t n_ = 0;
 };
 
-// Per-thread scratch slot `slot` (0..7) of the calling thread.
-Scratch& thread_scratch(int slot);
+// The per-thread scratch buffers, one per use. Two uses that can be live at once in one thread (a conv
+// packing its weights, then calling the GEMM) must have different slots.
+enum class ScratchSlot : int {
+  GemmPackedB,             // gemm.cpp: packed panels of B
+  GemmPackedA,             // gemm.cpp: packed rows of A when A is not row-contiguous
+  ConvWeightPanels,        // conv2d.cpp forward / backward-data: the weights laid out as B panels
+  WgradPackedB,            // conv2d.cpp backward-weights: packed B panels (dy or patches of x)
+  WgradPackedA,            // conv2d.cpp backward-weights: packed A rows (patches of x or dy)
+  WgradPadRows,            // conv2d.cpp backward-weights in place: zero-padded copies of edge rows
+  WgradPartials,           // conv2d.cpp backward-weights: one partial weight gradient per pixel chunk
+  DepthwiseWgradPartials,  // depthwise.cpp backward-weights: one partial per row chunk
+  Count
+};
+
+// The calling thread's scratch buffer for `slot`.
+Scratch& thread_scratch(ScratchSlot slot);
 
 // At least n zero floats, 64-byte aligned; stays valid for the life of the program.
 const float* zeros(size_t n);
