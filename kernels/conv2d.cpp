@@ -49,10 +49,12 @@ PackedB layout_panels(int N, int K, Scratch& s) {
   return b;
 }
 
+// Per-thread row-pointer and row-length lists, one per kernel that gathers rows in place.
+enum class RowList : int { Forward, BackwardData, BackwardWeights, Count };
 template <class V>
-V& tl_vec(int slot) {
-  thread_local V v[4];
-  return v[slot];
+V& tl_vec(RowList list) {
+  thread_local V v[int(RowList::Count)];
+  return v[int(list)];
 }
 
 }  // namespace
@@ -69,7 +71,7 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y,
   const int K = g.KH * g.KW * cig, s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const float* z = zeros(size_t(g.KW) * cig);
-  PackedB B = layout_panels(cog, K, thread_scratch(5));
+  PackedB B = layout_panels(cog, K, thread_scratch(ScratchSlot::ConvWeightPanels));
   const int np = int(B.panels.size()), nblk = (P + kRowBlock - 1) / kRowBlock;
   const bool par = g.macs() > 2e5;
   for (int gi = 0; gi < g.groups; ++gi) {
@@ -79,8 +81,8 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y,
     for (int it = 0; it < nblk * np; ++it) {
       const Panel& pn = B.panels[it % np];
       const int mr = pn.mr(), blk = it / np;
-      auto& a = tl_vec<std::vector<const float*>>(0);
-      auto& len = tl_vec<std::vector<int>>(0);
+      auto& a = tl_vec<std::vector<const float*>>(RowList::Forward);
+      auto& len = tl_vec<std::vector<int>>(RowList::Forward);
       a.resize(size_t(g.KH) * g.KW * mr);
       len.resize(size_t(g.KH) * g.KW);
       float* c[kMaxMR];
@@ -152,7 +154,7 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
         const int Mc = g.N * Hc * Wc, nkx = int(kxs.size());
         if (kys.empty() || kxs.empty() || Mc == 0) continue;
         const int K = int(kys.size()) * nkx * cog;
-        PackedB B = layout_panels(cig, K, thread_scratch(5));
+        PackedB B = layout_panels(cig, K, thread_scratch(ScratchSlot::ConvWeightPanels));
         const int np = int(B.panels.size()), nblk = (Mc + kRowBlock - 1) / kRowBlock;
 #pragma omp parallel for schedule(static) if (par && np > 1)
         for (int p = 0; p < np; ++p) {
@@ -166,8 +168,8 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
         for (int it = 0; it < nblk * np; ++it) {
           const Panel& pn = B.panels[it % np];
           const int mr = pn.mr(), blk = it / np;
-          auto& a = tl_vec<std::vector<const float*>>(1);
-          auto& len = tl_vec<std::vector<int>>(1);
+          auto& a = tl_vec<std::vector<const float*>>(RowList::BackwardData);
+          auto& len = tl_vec<std::vector<int>>(RowList::BackwardData);
           a.resize(kys.size() * nkx * mr);
           len.resize(kys.size() * nkx);
           float* c[kMaxMR];
@@ -300,6 +302,214 @@ void pack_dy(const ConvGeom& g, const float* dy, int gi, long k0, int kc, int c0
   }
 }
 
+// Shapes shared by the three ways conv2d_backward_weights runs its product (see there).
+struct WgradPlan {
+  const ConvGeom& g;
+  int cig, cog;
+  long P;         // output pixels = the reduction length
+  int Mw;         // rows (ky, kx, ci) of the weight gradient of one group
+  int row_len;    // entries (kx, ci) of one kernel row
+  long wg;        // floats of one group's weight gradient = of one chunk's partial
+  long nc, CH;    // pixel chunks and pixels per chunk
+  bool inplace, transposed;
+  // Normal: rows (ky,kx,ci), panels over co. Transposed: rows co, panels over (ky,kx,ci) (in place:
+  // per kernel row, panel_ky[p] its row).
+  std::vector<Panel> panels;
+  std::vector<int> panel_ky;
+  int np;
+  long btot;      // floats of all packed B panels of one pixel block
+  // Packed A: kPackRows rows per pixel (normal), the co of dy padded to one vector (transposed), or all
+  // co of dy with room for one more tile (in place).
+  int astride;
+  int nmb;        // row blocks of kPackRows (normal; 1 otherwise)
+  int ngrp;       // work items per chunk: groups of row blocks (normal) or of column panels (in place)
+
+  explicit WgradPlan(const ConvGeom& geom) : g(geom) {
+    cig = g.cin_g(), cog = g.cout_g();
+    P = long(g.N) * g.Ho() * g.Wo();
+    Mw = g.KH * g.KW * cig;
+    row_len = g.KW * cig;
+    wg = long(Mw) * cog;
+    nc = std::min<long>((P + kMinChunk - 1) / kMinChunk, kMaxChunks);
+    nc = std::max<long>(1, std::min<long>(nc, kPartialBudget / wg));
+    CH = (P + nc - 1) / nc;
+    nc = (P + CH - 1) / CH;
+    inplace = g.groups == 1 && row_len >= 2 * L;
+    transposed = inplace || (cog <= L && Mw > cog);
+    if (inplace) {
+      for (int ky = 0; ky < g.KH; ++ky)
+        for (Panel pn : make_panels(row_len)) {
+          pn.n0 += ky * row_len;
+          panels.push_back(pn);
+          panel_ky.push_back(ky);
+        }
+    } else {
+      panels = make_panels(transposed ? Mw : cog);
+    }
+    np = int(panels.size());
+    btot = 0;
+    for (const Panel& pn : panels) btot += long(kKBlock) * pn.nr();
+    astride = inplace ? cog + kMaxMR : transposed ? L : kPackRows;
+    nmb = transposed ? 1 : (Mw + kPackRows - 1) / kPackRows;
+    ngrp = inplace ? (np + kPackGroup - 1) / kPackGroup : (nmb + kPackGroup - 1) / kPackGroup;
+  }
+  long chunk_begin(long ch) const { return ch * CH; }
+  long chunk_end(long ch) const { return std::min(P, (ch + 1) * CH); }
+};
+
+// In place (groups = 1): partᵀ[co][(ky,kx,ci)] of chunk ch over column panels [p0, p1). Every panel row
+// of Xᵀ is read through a pointer into x (a zero-padded copy only where the row leaves the image).
+void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long ch, int p0, int p1, float* part) {
+  const ConvGeom& g = pl.g;
+  const int cog = pl.cog, cig = pl.cig;
+  float* ap = thread_scratch(ScratchSlot::WgradPackedA).get(size_t(kKBlock) * pl.astride);
+  float* pad_rows = thread_scratch(ScratchSlot::WgradPadRows).get(size_t(pl.btot));
+  auto& bptr = tl_vec<std::vector<const float*>>(RowList::BackwardWeights);
+  bptr.resize(size_t(kKBlock) * pl.np);
+  const float* x_end = x + g.x_size();
+  const float* zero_row = zeros(size_t(kMaxNV) * L);
+  PatchPacker pk{g, x, 0, cig, {}, {}, {}, {}};
+  for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
+    const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
+    const bool acc = k0 != pl.chunk_begin(ch);
+    pk.set_pixels(k0, kc);
+    pack_dy(g, dy, 0, k0, kc, 0, cog, ap, pl.astride);
+    float* pad = pad_rows;
+    for (int p = p0; p < p1; ++p) {
+      const Panel& pn = pl.panels[p];
+      const int ky = pl.panel_ky[p], j0 = pn.n0 - ky * pl.row_len, nr = pn.nr();
+      const int kx0 = j0 / cig, ci0 = j0 % cig, kx1 = (j0 + pn.ncols - 1) / cig;
+      const float** b = bptr.data() + long(p) * kKBlock;
+      for (int k = 0; k < kc; ++k) {
+        const int iy = pk.iy0[k] + ky, ix0 = pk.ix0[k];
+        if (iy < 0 || iy >= g.H) {
+          b[k] = zero_row;
+          continue;
+        }
+        const float* row = x + pk.base[k] + long(iy) * g.W * g.Cin;
+        const float* src = row + long(ix0 + kx0) * g.Cin + ci0;
+        if (ix0 + kx0 >= 0 && ix0 + kx1 < g.W && src + nr <= x_end) {
+          b[k] = src;
+          continue;
+        }
+        for (int j = 0; j < nr; ++j) {
+          const int col = j0 + j, ix = ix0 + col / cig;
+          pad[j] = j < pn.ncols && ix >= 0 && ix < g.W ? row[long(ix) * g.Cin + col % cig] : 0.f;
+        }
+        b[k] = pad;
+        pad += nr;
+      }
+    }
+    for (int p = p0; p < p1; ++p) {
+      const Panel& pn = pl.panels[p];
+      const int mr = pn.mr();
+      for (int t = 0; t < cog; t += mr) {
+        const int tr = std::min(mr, cog - t);
+        float* c[kMaxMR];
+        for (int m = 0; m < tr; ++m) c[m] = part + ch * pl.wg + long(t + m) * pl.Mw + pn.n0;
+        run_packed_bptr(pn, kc, ap + t, pl.astride, bptr.data() + long(p) * kKBlock, c, tr, acc);
+      }
+    }
+  }
+}
+
+// Transposed (few output channels): partᵀ[co][(ky,kx,ci)] of chunk ch, group gi, with Xᵀ packed so the
+// wide dimension (ky,kx,ci) fills the vector registers.
+void wgrad_transposed(const WgradPlan& pl, const float* x, const float* dy, int gi, long ch, float* part) {
+  const ConvGeom& g = pl.g;
+  float* bp = thread_scratch(ScratchSlot::WgradPackedB).get(size_t(pl.btot));
+  float* ap = thread_scratch(ScratchSlot::WgradPackedA).get(size_t(kKBlock) * pl.astride + kMaxMR);
+  PatchPacker pk{g, x, gi, pl.cig, {}, {}, {}, {}};
+  for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
+    const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
+    const bool acc = k0 != pl.chunk_begin(ch);
+    pk.set_pixels(k0, kc);
+    float* b = bp;
+    for (const Panel& pn : pl.panels) {
+      pk.pack(pn.n0, pn.ncols, b, pn.nr());
+      b += long(kKBlock) * pn.nr();
+    }
+    pack_dy(g, dy, gi, k0, kc, 0, pl.cog, ap, pl.astride);
+    const float* bb = bp;
+    for (const Panel& pn : pl.panels) {
+      const int mr = pn.mr();
+      for (int t = 0; t < pl.cog; t += mr) {
+        const int tr = std::min(mr, pl.cog - t);
+        float* c[kMaxMR];
+        for (int m = 0; m < tr; ++m) c[m] = part + ch * pl.wg + long(t + m) * pl.Mw + pn.n0;
+        run_packed(pn, kc, ap + t, pl.astride, bb, c, tr, acc);
+      }
+      bb += long(kKBlock) * pn.nr();
+    }
+  }
+}
+
+// Normal: part[(ky,kx,ci)][co] of chunk ch, group gi, row blocks [mb0, mb1) of kPackRows rows of X.
+void wgrad_normal(const WgradPlan& pl, const float* x, const float* dy, int gi, long ch, int mb0, int mb1,
+                  float* part) {
+  const ConvGeom& g = pl.g;
+  float* bp = thread_scratch(ScratchSlot::WgradPackedB).get(size_t(pl.btot));
+  float* ap = thread_scratch(ScratchSlot::WgradPackedA).get(size_t(kKBlock) * pl.astride + kMaxMR);
+  PatchPacker pk{g, x, gi, pl.cig, {}, {}, {}, {}};
+  for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
+    const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
+    const bool acc = k0 != pl.chunk_begin(ch);
+    pk.set_pixels(k0, kc);
+    float* b = bp;
+    for (const Panel& pn : pl.panels) {
+      pack_dy(g, dy, gi, k0, kc, pn.n0, pn.ncols, b, pn.nr());
+      b += long(kKBlock) * pn.nr();
+    }
+    for (int mb = mb0; mb < mb1; ++mb) {
+      const int m0 = mb * kPackRows, mrows = std::min(kPackRows, pl.Mw - m0);
+      pk.pack(m0, mrows, ap, pl.astride);
+      const float* bb = bp;
+      for (const Panel& pn : pl.panels) {
+        const int mr = pn.mr();
+        for (int t = 0; t < mrows; t += mr) {
+          const int tr = std::min(mr, mrows - t);
+          float* c[kMaxMR];
+          for (int m = 0; m < tr; ++m) c[m] = part + ch * pl.wg + long(m0 + t + m) * pl.cog + pn.n0;
+          run_packed(pn, kc, ap + t, pl.astride, bb, c, tr, acc);
+        }
+        bb += long(kKBlock) * pn.nr();
+      }
+    }
+  }
+}
+
+// dw (group gi) += part[0] + part[1] + ... in chunk order, element by element (contiguous streams);
+// transposed partials are transposed back on the way.
+void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, bool par) {
+  const ConvGeom& g = pl.g;
+  const int rows = pl.transposed ? pl.cog : pl.Mw, cols = pl.transposed ? pl.Mw : pl.cog;
+  constexpr int kRows = 16;
+#pragma omp parallel for schedule(static) if (par)
+  for (int r0 = 0; r0 < rows; r0 += kRows) {
+    const int r1 = std::min(rows, r0 + kRows);
+    float* a = part + long(r0) * cols;
+    const long cnt = long(r1 - r0) * cols;
+    for (long ch = 1; ch < pl.nc; ++ch) {
+      const float* q = part + ch * pl.wg + long(r0) * cols;
+      for (long i = 0; i < cnt; ++i) a[i] += q[i];
+    }
+    if (!pl.transposed) {
+      for (int m = r0; m < r1; ++m) {
+        float* d = dw + long(m) * g.Cout + gi * pl.cog;
+        const float* am = part + long(m) * pl.cog;
+        for (int co = 0; co < pl.cog; ++co) d[co] += am[co];
+      }
+    }
+  }
+  if (pl.transposed) {
+#pragma omp parallel for schedule(static) if (par)
+    for (int m = 0; m < pl.Mw; ++m) {
+      float* d = dw + long(m) * g.Cout + gi * pl.cog;
+      for (int co = 0; co < pl.cog; ++co) d[co] += part[long(co) * pl.Mw + m];
+    }
+  }
+}
+
 }  // namespace
 
 // dw[(ky,kx,ci)][co] += Σ_pixels X[(ky,kx,ci)][pixel] · dy[pixel][co], per group. Pixels are split into
@@ -307,176 +517,28 @@ void pack_dy(const ConvGeom& g, const float* dy, int gi, long k0, int kc, int c0
 // chunk order. Three ways to run the product, all with the same per-element sums (fma(a, b, c) is
 // symmetric in a and b, and pixels are summed in the same order), hence the same bits:
 //   - in place (groups = 1, kernel rows of ≥ 2 vectors): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
-//     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x: every panel row is read
-//     in place through a pointer (a zero-padded copy only where the row leaves the image), and only
-//     dy is packed;
-//   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed, so the wide
-//     dimension (ky,kx,ci) fills the vector registers;
+//     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x: only dy is packed;
+//   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed;
 //   - normal: dw = X·dy with X packed in blocks of kPackRows rows.
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw) {
   g.validate();
   if (g.depthwise()) return depthwise_backward_weights(g, x, dy, dw);
-  const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
-  const long P = long(g.N) * Ho * Wo;
-  const int Mw = g.KH * g.KW * cig;  // rows (ky, kx, ci) of the weight gradient of one group
-  const int row_len = g.KW * cig;    // entries (kx, ci) of one kernel row
-  const long wg = long(Mw) * cog;
-  long nc = std::min<long>((P + kMinChunk - 1) / kMinChunk, kMaxChunks);
-  nc = std::max<long>(1, std::min<long>(nc, kPartialBudget / wg));
-  const long CH = (P + nc - 1) / nc;
-  nc = (P + CH - 1) / CH;
-  const bool inplace = g.groups == 1 && row_len >= 2 * L;
-  const bool transposed = inplace || (cog <= L && Mw > cog);
-  // Normal: rows (ky,kx,ci), panels over co. Transposed: rows co, panels over (ky,kx,ci) (in place:
-  // per kernel row, panel_ky[p] its row).
-  std::vector<Panel> panels;
-  std::vector<int> panel_ky;
-  if (inplace) {
-    for (int ky = 0; ky < g.KH; ++ky)
-      for (Panel pn : make_panels(row_len)) {
-        pn.n0 += ky * row_len;
-        panels.push_back(pn);
-        panel_ky.push_back(ky);
-      }
-  } else {
-    panels = make_panels(transposed ? Mw : cog);
-  }
-  const int np = int(panels.size());
-  const int rows = transposed ? cog : Mw;
-  float* part = thread_scratch(6).get(size_t(nc * wg));  // [ch][rows][cols]
+  const WgradPlan pl(g);
+  float* part = thread_scratch(ScratchSlot::WgradPartials).get(size_t(pl.nc * pl.wg));  // [ch][rows][cols]
   const bool par = g.macs() > 2e5;
-  long btot = 0;
-  for (const Panel& pn : panels) btot += long(kKBlock) * pn.nr();
-  // Packed A: kPackRows rows per pixel (normal), the co of dy padded to one vector (transposed), or all
-  // co of dy with room for one more tile (in place).
-  const int astride = inplace ? cog + kMaxMR : transposed ? L : kPackRows;
-  const int nmb = transposed ? 1 : (Mw + kPackRows - 1) / kPackRows;
-  // Work items: chunk × group of row blocks (normal) or of column panels (in place).
-  const int ngrp = inplace ? (np + kPackGroup - 1) / kPackGroup : (nmb + kPackGroup - 1) / kPackGroup;
-  const float* x_end = x + g.x_size();
-  const float* zero_row = zeros(size_t(kMaxNV) * L);
-
   for (int gi = 0; gi < g.groups; ++gi) {
 #pragma omp parallel for schedule(dynamic, 1) if (par)
-    for (long it = 0; it < nc * ngrp; ++it) {
-      const long ch = it / ngrp;
-      if (inplace) {
-        const int p0 = int(it % ngrp) * kPackGroup, p1 = std::min(np, p0 + kPackGroup);
-        float* ap = thread_scratch(3).get(size_t(kKBlock) * astride);
-        float* pad_rows = thread_scratch(4).get(size_t(btot));
-        auto& bptr = tl_vec<std::vector<const float*>>(2);
-        bptr.resize(size_t(kKBlock) * np);
-        PatchPacker pk{g, x, 0, cig, {}, {}, {}, {}};
-        const long pend = std::min(P, (ch + 1) * CH);
-        for (long k0 = ch * CH; k0 < pend; k0 += kKBlock) {
-          const int kc = int(std::min<long>(kKBlock, pend - k0));
-          const bool acc = k0 != ch * CH;
-          pk.set_pixels(k0, kc);
-          pack_dy(g, dy, 0, k0, kc, 0, cog, ap, astride);
-          float* pad = pad_rows;
-          for (int p = p0; p < p1; ++p) {
-            const Panel& pn = panels[p];
-            const int ky = panel_ky[p], j0 = pn.n0 - ky * row_len, nr = pn.nr();
-            const int kx0 = j0 / cig, ci0 = j0 % cig, kx1 = (j0 + pn.ncols - 1) / cig;
-            const float** b = bptr.data() + long(p) * kKBlock;
-            for (int k = 0; k < kc; ++k) {
-              const int iy = pk.iy0[k] + ky, ix0 = pk.ix0[k];
-              if (iy < 0 || iy >= g.H) {
-                b[k] = zero_row;
-                continue;
-              }
-              const float* row = x + pk.base[k] + long(iy) * g.W * g.Cin;
-              const float* src = row + long(ix0 + kx0) * g.Cin + ci0;
-              if (ix0 + kx0 >= 0 && ix0 + kx1 < g.W && src + nr <= x_end) {
-                b[k] = src;
-                continue;
-              }
-              for (int j = 0; j < nr; ++j) {
-                const int col = j0 + j, ix = ix0 + col / cig;
-                pad[j] = j < pn.ncols && ix >= 0 && ix < g.W ? row[long(ix) * g.Cin + col % cig] : 0.f;
-              }
-              b[k] = pad;
-              pad += nr;
-            }
-          }
-          for (int p = p0; p < p1; ++p) {
-            const Panel& pn = panels[p];
-            const int mr = pn.mr();
-            for (int t = 0; t < cog; t += mr) {
-              const int tr = std::min(mr, cog - t);
-              float* c[kMaxMR];
-              for (int m = 0; m < tr; ++m) c[m] = part + ch * wg + long(t + m) * Mw + pn.n0;
-              run_packed_bptr(pn, kc, ap + t, astride, bptr.data() + long(p) * kKBlock, c, tr, acc);
-            }
-          }
-        }
-        continue;
-      }
-      const int mb0 = int(it % ngrp) * kPackGroup, mb1 = std::min(nmb, mb0 + kPackGroup);
-      float* bp = thread_scratch(2).get(size_t(btot));
-      float* ap = thread_scratch(3).get(size_t(kKBlock) * astride + kMaxMR);
-      PatchPacker pk{g, x, gi, cig, {}, {}, {}, {}};
-      const long pend = std::min(P, (ch + 1) * CH);
-      for (long k0 = ch * CH; k0 < pend; k0 += kKBlock) {
-        const int kc = int(std::min<long>(kKBlock, pend - k0));
-        const bool acc = k0 != ch * CH;
-        pk.set_pixels(k0, kc);
-        // B panels: dy columns (normal) or X rows (transposed).
-        float* b = bp;
-        for (const Panel& pn : panels) {
-          if (transposed)
-            pk.pack(pn.n0, pn.ncols, b, pn.nr());
-          else
-            pack_dy(g, dy, gi, k0, kc, pn.n0, pn.ncols, b, pn.nr());
-          b += long(kKBlock) * pn.nr();
-        }
-        if (transposed) pack_dy(g, dy, gi, k0, kc, 0, cog, ap, astride);
-        for (int mb = mb0; mb < mb1; ++mb) {
-          const int m0 = transposed ? 0 : mb * kPackRows;
-          const int mrows = transposed ? cog : std::min(kPackRows, Mw - m0);
-          if (!transposed) pk.pack(m0, mrows, ap, astride);
-          const float* bb = bp;
-          for (const Panel& pn : panels) {
-            const int mr = pn.mr();
-            for (int t = 0; t < mrows; t += mr) {
-              const int tr = std::min(mr, mrows - t);
-              float* c[kMaxMR];
-              const long ldp = transposed ? Mw : cog;
-              for (int m = 0; m < tr; ++m) c[m] = part + ch * wg + long(m0 + t + m) * ldp + pn.n0;
-              run_packed(pn, kc, ap + t, astride, bb, c, tr, acc);
-            }
-            bb += long(kKBlock) * pn.nr();
-          }
-        }
-      }
+    for (long it = 0; it < pl.nc * pl.ngrp; ++it) {
+      const long ch = it / pl.ngrp;
+      const int grp = int(it % pl.ngrp);
+      if (pl.inplace)
+        wgrad_in_place(pl, x, dy, ch, grp * kPackGroup, std::min(pl.np, (grp + 1) * kPackGroup), part);
+      else if (pl.transposed)
+        wgrad_transposed(pl, x, dy, gi, ch, part);
+      else
+        wgrad_normal(pl, x, dy, gi, ch, grp * kPackGroup, std::min(pl.nmb, (grp + 1) * kPackGroup), part);
     }
-    // dw += part[0] + part[1] + ... in chunk order, element by element (contiguous streams).
-    constexpr int kRows = 16;
-#pragma omp parallel for schedule(static) if (par)
-    for (int r0 = 0; r0 < rows; r0 += kRows) {
-      const int r1 = std::min(rows, r0 + kRows);
-      const int cols = transposed ? Mw : cog;
-      float* a = part + long(r0) * cols;
-      const long cnt = long(r1 - r0) * cols;
-      for (long ch = 1; ch < nc; ++ch) {
-        const float* q = part + ch * wg + long(r0) * cols;
-        for (long i = 0; i < cnt; ++i) a[i] += q[i];
-      }
-      if (!transposed) {
-        for (int m = r0; m < r1; ++m) {
-          float* d = dw + long(m) * g.Cout + gi * cog;
-          const float* am = part + long(m) * cog;
-          for (int co = 0; co < cog; ++co) d[co] += am[co];
-        }
-      }
-    }
-    if (transposed) {
-#pragma omp parallel for schedule(static) if (par)
-      for (int m = 0; m < Mw; ++m) {
-        float* d = dw + long(m) * g.Cout + gi * cog;
-        for (int co = 0; co < cog; ++co) d[co] += part[long(co) * Mw + m];
-      }
-    }
+    reduce_wgrad_partials(pl, gi, part, dw, par);
   }
 }
 
