@@ -450,6 +450,24 @@ template <int CT> inline void add_corner(float* dst, float wt, const float* go, 
   for (int c = 0; c < CC; ++c) dst[c] += wt * go[c];
 }
 
+// The image-gradient scatter of one chunk of m ≤ L samples with footprints v into the source rows
+// [r0, r1) that the calling work item owns: corner k of sample j adds wt·dout_j to its pixel when the
+// corner's row lies in the band. Corner-major within the chunk (nw, ne, sw, se, each over the samples in
+// order): neighbouring samples share corners (one's ne is the next one's nw), so sample-major order would
+// chain every update on the previous store. dout(j) points at sample j's output gradient.
+template <int CT, class Dout>
+inline void scatter_into_band(const VTap& v, int m, int r0, int r1, float* dimg, Dout dout, int C) {
+  alignas(64) int32_t off[4][L], y0[L];
+  alignas(64) float wt[4][L];
+  for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
+  xsimd::to_int(v.fy).store_aligned(y0);
+  for (int k = 0; k < 4; ++k) {
+    const int dy = k < 2 ? 0 : 1;
+    for (int j = 0; j < m; ++j)
+      if (y0[j] + dy >= r0 && y0[j] + dy < r1) add_corner<CT>(dimg + off[k][j], wt[k][j], dout(j), C);
+  }
+}
+
 template <int CT>
 void image_grad_bucketed(const SampleGeom& g, const float* coords, const float* dout, float* dimage) {
   const int64_t P = int64_t(g.Ho) * g.Wo, S = int64_t(g.H) * g.W * g.C;
@@ -534,16 +552,7 @@ void image_grad_bucketed(const SampleGeom& g, const float* coords, const float* 
       }
       const bi q2 = q * bi(2);
       const VTap v = make_vtap(gather(xy, q2), gather(xy + 1, q2), g);
-      alignas(64) int32_t off[4][L], y0[L];
-      alignas(64) float wt[4][L];
-      for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
-      xsimd::to_int(v.fy).store_aligned(y0);
-      // Corner-major within the chunk: neighbouring samples share corners (one's ne is the next one's
-      // nw), so sample-major order would chain every update on the previous store.
-      for (int k = 0; k < 4; ++k)
-        for (int j = 0; j < m; ++j)
-          if (k < 2 ? y0[j] >= r0 : y0[j] + 1 < r1)
-            add_corner<CT>(dimg + off[k][j], wt[k][j], go + int64_t(qs[j]) * g.C, g.C);
+      scatter_into_band<CT>(v, m, r0, r1, dimg, [&](int j) { return go + int64_t(qs[j]) * g.C; }, g.C);
     }
   }
 }
@@ -603,16 +612,8 @@ void image_grad_spans(const SampleGeom& g, const float* coords, const float* dou
         bf xs, ys;
         load_xy(coords + 2 * (t0 + i), idx2, xs, ys);
         const VTap v = make_vtap(xs, ys, g);
-        alignas(64) int32_t off[4][L], y0[L];
-        alignas(64) float wt[4][L];
-        for (int k = 0; k < 4; ++k) v.off[k].store_aligned(off[k]), v.wt[k].store_aligned(wt[k]);
-        xsimd::to_int(v.fy).store_aligned(y0);
         const float* gq = go + (int64_t(tr) * g.Wo + i) * g.C;
-        for (int k = 0; k < 4; ++k) {
-          const int dy = k < 2 ? 0 : 1;
-          for (int j = 0; j < L; ++j)
-            if (y0[j] + dy >= r0 && y0[j] + dy < r1) add_corner<CT>(dimg + off[k][j], wt[k][j], gq + j * g.C, g.C);
-        }
+        scatter_into_band<CT>(v, L, r0, r1, dimg, [&](int j) { return gq + j * g.C; }, g.C);
       }
       for (; i < g.Wo; ++i) {
         const Tap<float> tap = make_tap(coords + 2 * (t0 + i), g.H, g.W, g.C, g.padding);
