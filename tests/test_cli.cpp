@@ -124,6 +124,35 @@ TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, c
       CHECK(r.out.find("usage: mondi") != std::string::npos);
     }
   }
+  SUBCASE("train --help shows the defaults of the chosen dataset and of --paper_variants") {
+    auto default_of = [](const std::string& help, const std::string& flag) {
+      const size_t at = help.find("  " + flag + " ");
+      REQUIRE(at != std::string::npos);
+      const size_t d = help.find("(default: ", at);
+      return help.substr(d + 10, help.find_first_of(";)", d) - d - 10);
+    };
+    const std::string v = run("train --help").out, k = run("train --dataset kitti --help").out;
+    const std::string p = run("train --paper_variants --help").out, kp = run("train --dataset=kitti --paper_variants --help").out;
+    CHECK(default_of(v, "--n_height") == "448");
+    CHECK(default_of(k, "--n_height") == "320");
+    CHECK(default_of(v, "--min_pool_sizes_sparse_to_dense_pool") == "15 17 19 21 23");
+    CHECK(default_of(k, "--min_pool_sizes_sparse_to_dense_pool") == "5 7 9 11 13");
+    CHECK(default_of(v, "--max_evaluate_depth") == "5");
+    CHECK(default_of(v, "--w_sparse_select_ensemble") == "1");
+    CHECK(default_of(p, "--w_sparse_select_ensemble") == "0.1");
+    CHECK(default_of(kp, "--w_sparse_select_ensemble") == "0.001");
+    CHECK(default_of(v, "--ensemble_view_combine") == "min");
+    CHECK(default_of(p, "--ensemble_view_combine") == "mean");
+    CHECK(default_of(p, "--w_smoothness") == "0.1");
+    CHECK(default_of(run("train --paper_variants --no_paper_variants --help").out, "--w_smoothness") == "0");
+    Result r = run("train --dataset nyu --checkpoint_path x");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("--dataset") != std::string::npos);
+    r = run("train --ensemble_view_combine median --checkpoint_path x --train_image0_path a --train_sparse_depth0_path b "
+            "--train_intrinsics0_path c");
+    CHECK(r.code != 0);
+    CHECK(r.out.find("--ensemble_view_combine") != std::string::npos);
+  }
   SUBCASE("missing list file") {
     const fs::path out = work() / "run_missing";
     std::string flags = void_train_flags(out);

@@ -216,4 +216,25 @@ bool Flags::parse(const std::vector<std::string>& args) {
   return true;
 }
 
+std::string peek_flag(const std::vector<std::string>& args, const std::string& name, const std::string& fallback,
+                      bool boolean) {
+  std::string v = fallback;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == name) {
+      if (boolean) v = "1";
+      else if (i + 1 < args.size() && args[i + 1].rfind("--", 0) != 0) v = args[i + 1];
+    } else if (a.rfind(name + "=", 0) == 0) {
+      v = a.substr(name.size() + 1);
+    } else if (boolean && a == "--no_" + name.substr(2)) {
+      v = "0";
+    }
+  }
+  return v;
+}
+
+bool is_true(const std::string& value) {
+  return value == "1" || value == "true" || value == "yes" || value == "on";
+}
+
 }  // namespace mondi::cli

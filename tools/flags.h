@@ -69,4 +69,13 @@ class Flags {
   int exit_code_ = 0;
 };
 
+// The value flag `name` is given in args, before the full parse, for flags whose value sets the
+// defaults of others (e.g. --dataset): the last "--name V" or "--name=V", or `fallback`. A boolean flag
+// (boolean = true) reads "--name" as "1", "--no_name" as "0" and "--name=V" as V. The full parse
+// still validates the value.
+std::string peek_flag(const std::vector<std::string>& args, const std::string& name, const std::string& fallback,
+                      bool boolean = false);
+// true for the texts a boolean flag accepts as true (1, true, yes, on).
+bool is_true(const std::string& value);
+
 }  // namespace mondi::cli
