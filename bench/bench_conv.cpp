@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/cases/conv_cases.h"
 #include "kernels/conv2d.h"
 #include "kernels/gemm.h"
 #include "kernels/simd_fma.h"
@@ -146,28 +147,13 @@ void run_conv(benchmark::State& st, ConvGeom g, Pass pass) {
   set_counters(st, 2.0 * g.macs(), t.seconds());
 }
 
-ConvGeom shape(int H, int W, int Cin, int Cout, int k, int s, int groups = 1) {
-  ConvGeom g;
-  g.N = 8, g.H = H, g.W = W, g.Cin = Cin, g.Cout = Cout, g.KH = g.KW = k, g.stride = s, g.pad = k / 2;
-  g.groups = groups;
-  return g;
-}
-
-// Name convention shared with bench/torch_conv.py: <kind>_<Cin>-<Cout>_s<stride>_<H>x<W>.
+// The kBench cases of tests/cases/conv_cases.h (bench/torch_conv.py times the same list in PyTorch).
 struct Case { std::string name; ConvGeom g; };
 std::vector<Case> cases() {
-  return {
-      {"conv3x3_3-48_s1_448x576", shape(448, 576, 3, 48, 3, 1)},
-      {"conv3x3_16-16_s1_448x576", shape(448, 576, 16, 16, 3, 1)},
-      {"conv3x3_48-96_s2_224x288", shape(224, 288, 48, 96, 3, 2)},
-      {"conv3x3_64-64_s1_112x144", shape(112, 144, 64, 64, 3, 1)},
-      {"conv3x3_128-128_s1_56x72", shape(56, 72, 128, 128, 3, 1)},
-      {"conv3x3_256-256_s1_28x36", shape(28, 36, 256, 256, 3, 1)},
-      {"dw3x3_192-192_s1_56x72", shape(56, 72, 192, 192, 3, 1, 192)},
-      {"dw3x3_384-384_s2_56x72", shape(56, 72, 384, 384, 3, 2, 384)},
-      {"conv1x1_99-96_s2_224x288", shape(224, 288, 99, 96, 1, 2)},
-      {"conv1x1_64-64_s1_112x144", shape(112, 144, 64, 64, 1, 1)},
-  };
+  std::vector<Case> v;
+  namespace cl = mondi::cases;
+  for (const cl::ConvCase& c : cl::conv_cases(cl::kBench)) v.push_back({c.name, cl::geom_of(c)});
+  return v;
 }
 
 }  // namespace

@@ -6,27 +6,24 @@
                                                    prints the comparison table (run_conv_bench.sh)
 
 Times are the median over repetitions of one call; cpu_s is process CPU time (all threads), the
-measure that stays meaningful on a shared machine. Keep CASES in sync with cases() in bench_conv.cpp.
+measure that stays meaningful on a shared machine. The cases are those of bench_conv.cpp:
+the kBench list of tests/cases/conv_cases.h.
 """
 import json
+import os
 import statistics
 import sys
 import time
 
-N = 8
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
+from case_list import conv_cases  # noqa: E402
+
+# The kBench cases of tests/cases/conv_cases.h, as bench_conv.cpp runs them:
 # name: (H, W, Cin, Cout, k, stride, groups) — padding k // 2, batch N
-CASES = {
-    "conv3x3_3-48_s1_448x576": (448, 576, 3, 48, 3, 1, 1),
-    "conv3x3_16-16_s1_448x576": (448, 576, 16, 16, 3, 1, 1),
-    "conv3x3_48-96_s2_224x288": (224, 288, 48, 96, 3, 2, 1),
-    "conv3x3_64-64_s1_112x144": (112, 144, 64, 64, 3, 1, 1),
-    "conv3x3_128-128_s1_56x72": (56, 72, 128, 128, 3, 1, 1),
-    "conv3x3_256-256_s1_28x36": (28, 36, 256, 256, 3, 1, 1),
-    "dw3x3_192-192_s1_56x72": (56, 72, 192, 192, 3, 1, 192),
-    "dw3x3_384-384_s2_56x72": (56, 72, 384, 384, 3, 2, 384),
-    "conv1x1_99-96_s2_224x288": (224, 288, 99, 96, 1, 2, 1),
-    "conv1x1_64-64_s1_112x144": (112, 144, 64, 64, 1, 1, 1),
-}
+_BENCH = conv_cases("kBench")
+N = _BENCH[0]["N"]
+assert all(c["N"] == N and c["KH"] == c["KW"] and c["pad"] == c["KH"] // 2 for c in _BENCH)
+CASES = {c["name"]: (c["H"], c["W"], c["Cin"], c["Cout"], c["KH"], c["stride"], c["groups"]) for c in _BENCH}
 PASSES = ["fwd", "bwd_data", "bwd_weights"]
 
 

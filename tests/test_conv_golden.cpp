@@ -1,15 +1,15 @@
-// Fast convolution kernels against PyTorch golden tensors (tools/golden_conv.py, tests/fixtures/conv/):
+// Fast convolution kernels against PyTorch golden tensors (the kGolden cases of tests/cases/conv_cases.h,
+// written by tools/golden_conv.py into tests/fixtures/conv/):
 // forward y, input gradient gx and weight gradient gw of loss = Σ gy·y, in NHWC / HWIO layout.
 #include <doctest/doctest.h>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "engine/npy.h"
 #include "kernels/conv2d.h"
+#include "tests/cases/conv_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -36,18 +36,10 @@ double rel_err(const float* a, const Tensor& b) {
 }  // namespace
 
 TEST_CASE("conv2d kernels match PyTorch golden tensors") {
-  std::ifstream f(kDir + "cases.txt");
-  REQUIRE_MESSAGE(f.good(), "missing " << kDir << "cases.txt (run tools/golden_conv.py)");
-  std::string line;
   int cases = 0;
-  while (std::getline(f, line)) {
-    if (line.empty()) continue;
-    std::istringstream ss(line);
-    std::string name;
-    ConvGeom g;
-    ss >> name >> g.N >> g.H >> g.W >> g.Cin >> g.Cout >> g.KH >> g.stride >> g.pad >> g.groups;
-    REQUIRE_MESSAGE(!ss.fail(), "bad line in cases.txt: " << line);
-    g.KW = g.KH;
+  for (const cases::ConvCase& c : cases::conv_cases(cases::kGolden)) {
+    const std::string name = c.name;
+    const ConvGeom g = cases::geom_of(c);
     g.validate();
     INFO(name << ": " << g.str());
     const Tensor x = load(name, "x", g.x_size()), w = load(name, "w", g.w_size());
@@ -62,5 +54,5 @@ TEST_CASE("conv2d kernels match PyTorch golden tensors") {
     CHECK(rel_err(gwo.data(), gw) < 1e-5);
     ++cases;
   }
-  CHECK(cases >= 6);
+  CHECK(cases == 6);
 }

@@ -12,6 +12,7 @@
 
 #include "engine/rng.h"
 #include "kernels/conv2d.h"
+#include "tests/cases/conv_cases.h"
 #include "kernels/depthwise.h"
 
 using namespace mondi;
@@ -27,22 +28,11 @@ ConvGeom geom(int N, int H, int W, int Cin, int Cout, int K, int s, int p, int g
 }
 
 const std::vector<ConvGeom>& shapes() {
-  static const std::vector<ConvGeom> v = {
-      geom(1, 7, 9, 3, 5, 3, 1, 1, 1),    geom(2, 7, 9, 5, 3, 3, 2, 1, 1),   geom(1, 7, 9, 3, 48, 3, 1, 1, 1),
-      geom(2, 9, 7, 16, 16, 3, 1, 1, 1),  geom(1, 11, 13, 48, 40, 3, 2, 1, 1), geom(2, 7, 9, 4, 6, 1, 1, 0, 1),
-      geom(1, 7, 9, 5, 7, 1, 2, 0, 1),    geom(1, 7, 9, 3, 5, 5, 1, 2, 1),   geom(1, 9, 11, 3, 4, 7, 2, 3, 1),
-      geom(2, 7, 9, 6, 9, 3, 1, 1, 3),    geom(1, 8, 10, 4, 8, 3, 2, 1, 2),  geom(2, 7, 9, 5, 5, 3, 1, 1, 5),
-      geom(1, 7, 9, 20, 20, 3, 2, 1, 20), geom(1, 9, 7, 17, 17, 5, 1, 2, 17), geom(1, 7, 9, 3, 5, 3, 1, 0, 1),
-      geom(1, 6, 6, 3, 5, 4, 2, 1, 1),    geom(1, 7, 9, 35, 64, 3, 1, 1, 1), geom(1, 10, 11, 3, 5, 3, 3, 1, 1),
-      geom(1, 5, 6, 2, 3, 3, 1, 2, 1),    geom(1, 7, 9, 3, 5, 1, 1, 1, 1),   geom(3, 5, 7, 7, 33, 3, 1, 1, 1),
-      geom(1, 7, 9, 3, 5, 3, 1, 1, 1, 5), geom(1, 7, 9, 64, 16, 3, 2, 1, 1),
-      // wide rows, so whole row tiles lie inside the image (the contiguous kernel-row segments)
-      geom(1, 5, 40, 16, 16, 3, 1, 1, 1), geom(1, 4, 50, 3, 48, 3, 1, 1, 1), geom(2, 6, 64, 5, 20, 3, 2, 1, 1),
-      geom(1, 5, 70, 12, 24, 5, 1, 2, 1), geom(1, 4, 66, 8, 8, 3, 2, 1, 1),
-      // kernel rows of >= 2 vectors: backward_weights reads the patch rows of x in place
-      geom(2, 6, 7, 40, 24, 1, 1, 0, 1),  geom(1, 7, 9, 64, 50, 1, 1, 0, 1), geom(2, 9, 11, 32, 7, 3, 1, 1, 1),
-      geom(1, 9, 10, 16, 40, 3, 2, 1, 1), geom(1, 6, 9, 24, 20, 5, 1, 2, 1), geom(2, 5, 6, 48, 96, 3, 2, 1, 1),
-  };
+  static const std::vector<ConvGeom> v = [] {
+    std::vector<ConvGeom> g;
+    for (const cases::ConvCase& c : cases::conv_cases(cases::kKernelTest)) g.push_back(cases::geom_of(c));
+    return g;
+  }();
   return v;
 }
 

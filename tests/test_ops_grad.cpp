@@ -1,6 +1,7 @@
 // Gradient checks in double precision (central differences, random projection) for every engine op.
 #include <doctest/doctest.h>
 
+#include "tests/cases/conv_cases.h"
 #include "engine/gradcheck.h"
 #include "engine/ops.h"
 
@@ -83,19 +84,11 @@ TEST_CASE("gradcheck: batch norm (training mode) and strided max pool") {
 }
 
 TEST_CASE("gradcheck: convolutions (strided, padded, grouped, depthwise, odd sizes)") {
-  struct Case {
-    int N, H, W, Cin, Cout, k, stride, pad, groups;
-  };
-  const Case cases[] = {
-      {1, 7, 9, 3, 5, 3, 1, 1, 1}, {2, 7, 9, 3, 4, 3, 2, 1, 1}, {1, 6, 5, 4, 6, 3, 1, 1, 2},
-      {1, 7, 9, 5, 5, 3, 2, 1, 5}, {2, 5, 7, 3, 2, 1, 1, 0, 1}, {1, 7, 9, 3, 2, 1, 2, 0, 1},
-      {1, 9, 8, 2, 3, 5, 1, 2, 1}, {1, 11, 10, 2, 2, 7, 2, 3, 1},
-  };
-  for (const Case& c : cases) {
-    Tensor x = random_tensor({c.N, c.H, c.W, c.Cin}, 20 + c.k + c.H);
-    Tensor w = random_tensor({c.k, c.k, c.Cin / c.groups, c.Cout}, 30 + c.Cout);
+  for (const cases::ConvCase& c : cases::conv_cases(cases::kGradCheck)) {
+    Tensor x = random_tensor({c.N, c.H, c.W, c.Cin}, 20 + c.KH + c.H);
+    Tensor w = random_tensor({c.KH, c.KW, c.Cin / c.groups, c.Cout}, 30 + c.Cout);
     Conv2dArgs a{c.stride, c.pad, c.groups};
-    INFO("conv " << c.Cin << "->" << c.Cout << " k" << c.k << " s" << c.stride << " g" << c.groups);
+    INFO("conv " << c.Cin << "->" << c.Cout << " k" << c.KH << "x" << c.KW << " s" << c.stride << " g" << c.groups);
     expect_ok(gradcheck([a](auto& v) { return conv2d(v[0], v[1], a); }, {x, w}), "conv2d");
   }
   Tensor x = random_tensor({2, 7, 9, 4}, 40), wd = random_tensor({3, 3, 1, 4}, 41), wp = random_tensor({1, 1, 4, 6}, 42);

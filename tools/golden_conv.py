@@ -12,17 +12,14 @@ import os
 import numpy as np
 import torch
 
+from case_list import conv_cases
+
 OUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "fixtures", "conv")
 
-# name, N, H, W, Cin, Cout, K, stride, pad, groups
-CASES = [
-    ("c3x3_3_48_s1", 1, 11, 13, 3, 48, 3, 1, 1, 1),
-    ("c3x3_16_16_s1_n2", 2, 7, 9, 16, 16, 3, 1, 1, 1),
-    ("c3x3_48_96_s2", 1, 9, 11, 48, 96, 3, 2, 1, 1),
-    ("dw3x3_32_s2", 1, 11, 13, 32, 32, 3, 2, 1, 32),
-    ("c1x1_51_48_s2", 1, 11, 13, 51, 48, 1, 2, 0, 1),
-    ("c5x5_10_8_s1", 1, 11, 13, 10, 8, 5, 1, 2, 1),
-]
+# The kGolden cases of tests/cases/conv_cases.h (square kernels): name, N, H, W, Cin, Cout, K, stride, pad, groups.
+CASES = [(c["name"], c["N"], c["H"], c["W"], c["Cin"], c["Cout"], c["KH"], c["stride"], c["pad"], c["groups"])
+         for c in conv_cases("kGolden")]
+assert all(c["KH"] == c["KW"] for c in conv_cases("kGolden"))
 
 
 def nhwc(t):
