@@ -1,16 +1,29 @@
 #pragma once
 // Internal helpers for op implementations: dtype dispatch and strided index iteration.
 #include <stdexcept>
+#include <type_traits>
 
 #include "engine/autograd.h"
 #include "engine/tensor.h"
 
 namespace mondi {
 
-// Calls f(T{}) with T = float or double according to `dt`.
+// Calls f(T{}) with T = float or double according to `dt`: for code that is the same for both types.
 template <class F> decltype(auto) dispatch(DType dt, F&& f) {
   if (dt == DType::F32) return f(float{});
   return f(double{});
+}
+
+// The one rule for which kernel an op runs: float32 tensors run the fast kernel, float64 tensors (the
+// gradient checks) run its plain *_ref twin. Calls kernel(T{}, fast) with (float, std::true_type) or
+// (double, std::false_type):
+//   run_kernel(dt, [&](auto t, auto fast) {
+//     using T = decltype(t);
+//     if constexpr (fast) kernels::k(n, x.data<T>()); else kernels::k_ref(n, x.data<T>());
+//   });
+template <class F> decltype(auto) run_kernel(DType dt, F&& kernel) {
+  if (dt == DType::F32) return kernel(float{}, std::true_type{});
+  return kernel(double{}, std::false_type{});
 }
 
 // y = f(x) element-wise, in x's dtype.

@@ -45,12 +45,15 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   if (act.kind == ConvActivation::Kind::Leaky && !(act.slope >= 0))
     throw std::invalid_argument("conv2d: fused leaky ReLU needs a slope >= 0");
   Tensor y = Tensor::empty({g.N, g.Ho(), g.Wo(), g.Cout}, x.dtype());
-  if (x.dtype() == DType::F32) {
-    kernels::conv2d_forward(g, x.value().data<float>(), w.value().data<float>(), y.data<float>(), act);
-  } else {
-    kernels::conv2d_forward_ref(g, x.value().data<double>(), w.value().data<double>(), y.data<double>());
-    kernels::apply_epilogue_ref(act, y.data<double>(), y.numel());
-  }
+  run_kernel(x.dtype(), [&](auto t, auto fast) {
+    using T = decltype(t);
+    if constexpr (fast) {
+      kernels::conv2d_forward(g, x.value().data<T>(), w.value().data<T>(), y.data<T>(), act);
+    } else {
+      kernels::conv2d_forward_ref(g, x.value().data<T>(), w.value().data<T>(), y.data<T>());
+      kernels::apply_epilogue_ref(act, y.data<T>(), y.numel());
+    }
+  });
   const char* name = act.kind == ConvActivation::Kind::None   ? "conv2d"
                      : act.kind == ConvActivation::Kind::ReLU ? "conv2d_relu"
                                                               : "conv2d_leaky_relu";
@@ -80,7 +83,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
     }
     const Tensor& gy = act.active() ? masked : gy_out;
     if (scope && w.requires_grad()) {
-      dispatch(gy.dtype(), [&](auto t) {
+      run_kernel(gy.dtype(), [&](auto t, auto fast) {
         using T = decltype(t);
         kernels::ConvGeom one = g;
         one.N = 1;
@@ -92,7 +95,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
         for (int64_t k = 0; k < n; ++k) {
           const T* xk = x.value().data<T>() + k * one.x_size();
           const T* gk = gy.data<T>() + k * one.y_size();
-          if constexpr (std::is_same_v<T, float>)
+          if constexpr (fast)
             kernels::conv2d_backward_weights(one, xk, gk, parts + k * len);
           else
             kernels::conv2d_backward_weights_ref(one, xk, gk, parts + k * len);
@@ -103,16 +106,18 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       });
     }
     const bool per_sample_w = scope.has_value();
-    if (gy.dtype() == DType::F32) {
-      if (x.requires_grad()) kernels::conv2d_backward_data(g, gy.data<float>(), w.value().data<float>(), x.grad().data<float>());
-      if (w.requires_grad() && !per_sample_w)
-        kernels::conv2d_backward_weights(g, x.value().data<float>(), gy.data<float>(), w.grad().data<float>());
-    } else {
-      if (x.requires_grad())
-        kernels::conv2d_backward_data_ref(g, gy.data<double>(), w.value().data<double>(), x.grad().data<double>());
-      if (w.requires_grad() && !per_sample_w)
-        kernels::conv2d_backward_weights_ref(g, x.value().data<double>(), gy.data<double>(), w.grad().data<double>());
-    }
+    run_kernel(gy.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      const T *px = x.value().data<T>(), *pw = w.value().data<T>(), *pg = gy.data<T>();
+      if (x.requires_grad()) {
+        if constexpr (fast) kernels::conv2d_backward_data(g, pg, pw, x.grad().data<T>());
+        else kernels::conv2d_backward_data_ref(g, pg, pw, x.grad().data<T>());
+      }
+      if (w.requires_grad() && !per_sample_w) {
+        if constexpr (fast) kernels::conv2d_backward_weights(g, px, pg, w.grad().data<T>());
+        else kernels::conv2d_backward_weights_ref(g, px, pg, w.grad().data<T>());
+      }
+    });
   });
 }
 

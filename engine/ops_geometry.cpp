@@ -59,20 +59,20 @@ Var reproject_coords(const Var& depth, const Tensor& K, const Var& pose) {
   check_dtype(pose.value(), depth.dtype(), "reproject_coords pose");
   Tensor Kt = intrinsics_as(K, N, depth.dtype(), "reproject_coords");
   Tensor xy = Tensor::empty({N, H, W, 2}, depth.dtype());
-  dispatch(depth.dtype(), [&](auto t) {
+  run_kernel(depth.dtype(), [&](auto t, auto fast) {
     using S = decltype(t);
     const S *d = depth.value().data<S>(), *k = Kt.data<S>(), *p = pose.value().data<S>();
-    if constexpr (std::is_same_v<S, float>) kernels::reproject(N, H, W, d, k, p, xy.data<S>());
+    if constexpr (fast) kernels::reproject(N, H, W, d, k, p, xy.data<S>());
     else kernels::reproject_ref(N, H, W, d, k, p, xy.data<S>());
   });
   return record_op("reproject_coords", xy, {depth, pose}, [depth, pose, Kt, N, H, W](const Tensor& g) {
     if (!depth.requires_grad() && !pose.requires_grad()) return;
-    dispatch(g.dtype(), [&](auto t) {
+    run_kernel(g.dtype(), [&](auto t, auto fast) {
       using S = decltype(t);
       const S *d = depth.value().data<S>(), *k = Kt.data<S>(), *p = pose.value().data<S>();
       S* gd = depth.requires_grad() ? depth.grad().data<S>() : nullptr;
       S* gp = pose.requires_grad() ? pose.grad().data<S>() : nullptr;
-      if constexpr (std::is_same_v<S, float>) kernels::reproject_backward(N, H, W, d, k, p, g.data<S>(), gd, gp);
+      if constexpr (fast) kernels::reproject_backward(N, H, W, d, k, p, g.data<S>(), gd, gp);
       else kernels::reproject_backward_ref(N, H, W, d, k, p, g.data<S>(), gd, gp);
     });
   });
@@ -86,17 +86,17 @@ Var stereo_coords(const Var& depth, const Tensor& fb) {
                                 "), got " + (fb.defined() ? shape_str(fb.shape()) : "undefined"));
   Tensor f = fb.to(depth.dtype());
   Tensor xy = Tensor::empty({N, H, W, 2}, depth.dtype());
-  dispatch(depth.dtype(), [&](auto t) {
+  run_kernel(depth.dtype(), [&](auto t, auto fast) {
     using S = decltype(t);
-    if constexpr (std::is_same_v<S, float>) kernels::stereo_coords(N, H, W, depth.value().data<S>(), f.data<S>(), xy.data<S>());
+    if constexpr (fast) kernels::stereo_coords(N, H, W, depth.value().data<S>(), f.data<S>(), xy.data<S>());
     else kernels::stereo_coords_ref(N, H, W, depth.value().data<S>(), f.data<S>(), xy.data<S>());
   });
   return record_op("stereo_coords", xy, {depth}, [depth, f, N, H, W](const Tensor& g) {
     if (!depth.requires_grad()) return;
-    dispatch(g.dtype(), [&](auto t) {
+    run_kernel(g.dtype(), [&](auto t, auto fast) {
       using S = decltype(t);
       const S *d = depth.value().data<S>(), *fp = f.data<S>();
-      if constexpr (std::is_same_v<S, float>)
+      if constexpr (fast)
         kernels::stereo_coords_backward(N, H, W, d, fp, g.data<S>(), depth.grad().data<S>());
       else kernels::stereo_coords_backward_ref(N, H, W, d, fp, g.data<S>(), depth.grad().data<S>());
     });
@@ -123,20 +123,20 @@ kernels::SampleGeom sample_geom(const Tensor& image, const Tensor& coords, kerne
 Var grid_sample(const Var& image, const Var& coords, kernels::Padding padding) {
   const kernels::SampleGeom g = sample_geom(image.value(), coords.value(), padding, "grid_sample");
   Tensor out = Tensor::empty({g.N, g.Ho, g.Wo, g.C}, image.dtype());
-  dispatch(image.dtype(), [&](auto t) {
+  run_kernel(image.dtype(), [&](auto t, auto fast) {
     using S = decltype(t);
     const S *im = image.value().data<S>(), *xy = coords.value().data<S>();
-    if constexpr (std::is_same_v<S, float>) kernels::grid_sample(g, im, xy, out.data<S>());
+    if constexpr (fast) kernels::grid_sample(g, im, xy, out.data<S>());
     else kernels::grid_sample_ref(g, im, xy, out.data<S>());
   });
   return record_op("grid_sample", out, {image, coords}, [image, coords, g](const Tensor& go) {
     if (!image.requires_grad() && !coords.requires_grad()) return;
-    dispatch(go.dtype(), [&](auto t) {
+    run_kernel(go.dtype(), [&](auto t, auto fast) {
       using S = decltype(t);
       const S *im = image.value().data<S>(), *xy = coords.value().data<S>();
       S* gi = image.requires_grad() ? image.grad().data<S>() : nullptr;
       S* gc = coords.requires_grad() ? coords.grad().data<S>() : nullptr;
-      if constexpr (std::is_same_v<S, float>) kernels::grid_sample_backward(g, im, xy, go.data<S>(), gi, gc);
+      if constexpr (fast) kernels::grid_sample_backward(g, im, xy, go.data<S>(), gi, gc);
       else kernels::grid_sample_backward_ref(g, im, xy, go.data<S>(), gi, gc);
     });
   });
@@ -161,16 +161,16 @@ Var backproject(const Var& z, const Tensor& K) {
   const int N = batch_of(z, "backproject"), h = int(z.dim(1)), w = int(z.dim(2));
   Tensor Kt = intrinsics_as(K, N, z.dtype(), "backproject");
   Tensor xyz = Tensor::empty({N, h, w, 3}, z.dtype());
-  dispatch(z.dtype(), [&](auto t) {
+  run_kernel(z.dtype(), [&](auto t, auto fast) {
     using S = decltype(t);
-    if constexpr (std::is_same_v<S, float>) kernels::backproject(N, h, w, Kt.data<S>(), z.value().data<S>(), xyz.data<S>());
+    if constexpr (fast) kernels::backproject(N, h, w, Kt.data<S>(), z.value().data<S>(), xyz.data<S>());
     else kernels::backproject_ref(N, h, w, Kt.data<S>(), z.value().data<S>(), xyz.data<S>());
   });
   return record_op("backproject", xyz, {z}, [z, Kt, N, h, w](const Tensor& g) {
     if (!z.requires_grad()) return;
-    dispatch(g.dtype(), [&](auto t) {
+    run_kernel(g.dtype(), [&](auto t, auto fast) {
       using S = decltype(t);
-      if constexpr (std::is_same_v<S, float>)
+      if constexpr (fast)
         kernels::backproject_backward(N, h, w, Kt.data<S>(), g.data<S>(), z.grad().data<S>());
       else kernels::backproject_backward_ref(N, h, w, Kt.data<S>(), g.data<S>(), z.grad().data<S>());
     });
@@ -181,9 +181,9 @@ Tensor camera_coords(const Tensor& K, int N, int h, int w) {
   Tensor Kt = intrinsics_as(K, N, K.dtype(), "camera_coords");
   if (h <= 0 || w <= 0) throw std::invalid_argument("camera_coords: sizes must be positive");
   Tensor X = Tensor::empty({N, h, w, 3}, K.dtype());
-  dispatch(K.dtype(), [&](auto t) {
+  run_kernel(K.dtype(), [&](auto t, auto fast) {
     using S = decltype(t);
-    if constexpr (std::is_same_v<S, float>) kernels::camera_coords(N, h, w, Kt.data<S>(), X.data<S>());
+    if constexpr (fast) kernels::camera_coords(N, h, w, Kt.data<S>(), X.data<S>());
     else kernels::camera_coords_ref(N, h, w, Kt.data<S>(), X.data<S>());
   });
   return X;

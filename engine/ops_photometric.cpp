@@ -3,6 +3,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "engine/dispatch.h"
 #include "kernels/photometric.h"
 
 namespace mondi {
@@ -34,19 +35,20 @@ Var ssim_residual(const Var& a, const Var& b, kernels::SsimScore mode) {
   check_same_shape(b.value(), a.value(), "ssim_residual image b");
   check_dtype(b.value(), a.dtype(), "ssim_residual image b");
   Tensor s = Tensor::empty({d.N, d.H, d.W, 1}, a.dtype());
-  if (a.dtype() == DType::F32)
-    kernels::ssim_residual_forward(d.N, d.H, d.W, d.C, a.value().data<float>(), b.value().data<float>(),
-                                   s.data<float>(), mode);
-  else
-    kernels::ssim_residual_forward_ref(d.N, d.H, d.W, d.C, a.value().data<double>(), b.value().data<double>(),
-                                       s.data<double>(), mode);
+  run_kernel(a.dtype(), [&](auto t, auto fast) {
+    using T = decltype(t);
+    const T *pa = a.value().data<T>(), *pb = b.value().data<T>();
+    if constexpr (fast) kernels::ssim_residual_forward(d.N, d.H, d.W, d.C, pa, pb, s.data<T>(), mode);
+    else kernels::ssim_residual_forward_ref(d.N, d.H, d.W, d.C, pa, pb, s.data<T>(), mode);
+  });
   return record_op("ssim_residual", s, {a, b}, [a, b, d, mode](const Tensor& gs) {
-    if (gs.dtype() == DType::F32)
-      kernels::ssim_residual_backward(d.N, d.H, d.W, d.C, a.value().data<float>(), b.value().data<float>(),
-                                      gs.data<float>(), grad_or_null<float>(a), grad_or_null<float>(b), mode);
-    else
-      kernels::ssim_residual_backward_ref(d.N, d.H, d.W, d.C, a.value().data<double>(), b.value().data<double>(),
-                                          gs.data<double>(), grad_or_null<double>(a), grad_or_null<double>(b), mode);
+    run_kernel(gs.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      const T *pa = a.value().data<T>(), *pb = b.value().data<T>(), *g = gs.data<T>();
+      T *ga = grad_or_null<T>(a), *gb = grad_or_null<T>(b);
+      if constexpr (fast) kernels::ssim_residual_backward(d.N, d.H, d.W, d.C, pa, pb, g, ga, gb, mode);
+      else kernels::ssim_residual_backward_ref(d.N, d.H, d.W, d.C, pa, pb, g, ga, gb, mode);
+    });
   });
 }
 
@@ -57,17 +59,19 @@ Var color_l1(const Var& a, const Var& b) {
   check_dtype(b.value(), a.dtype(), "color_l1 image b");
   const int64_t P = int64_t(d.N) * d.H * d.W;
   Tensor c = Tensor::empty({d.N, d.H, d.W, 1}, a.dtype());
-  if (a.dtype() == DType::F32)
-    kernels::color_l1_forward(P, d.C, a.value().data<float>(), b.value().data<float>(), c.data<float>());
-  else
-    kernels::color_l1_forward_ref(P, d.C, a.value().data<double>(), b.value().data<double>(), c.data<double>());
+  run_kernel(a.dtype(), [&](auto t, auto fast) {
+    using T = decltype(t);
+    const T *pa = a.value().data<T>(), *pb = b.value().data<T>();
+    if constexpr (fast) kernels::color_l1_forward(P, d.C, pa, pb, c.data<T>());
+    else kernels::color_l1_forward_ref(P, d.C, pa, pb, c.data<T>());
+  });
   return record_op("color_l1", c, {a, b}, [a, b, P, d](const Tensor& gc) {
-    if (gc.dtype() == DType::F32)
-      kernels::color_l1_backward(P, d.C, a.value().data<float>(), b.value().data<float>(), gc.data<float>(),
-                                 grad_or_null<float>(a), grad_or_null<float>(b));
-    else
-      kernels::color_l1_backward_ref(P, d.C, a.value().data<double>(), b.value().data<double>(), gc.data<double>(),
-                                     grad_or_null<double>(a), grad_or_null<double>(b));
+    run_kernel(gc.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      const T *pa = a.value().data<T>(), *pb = b.value().data<T>(), *g = gc.data<T>();
+      if constexpr (fast) kernels::color_l1_backward(P, d.C, pa, pb, g, grad_or_null<T>(a), grad_or_null<T>(b));
+      else kernels::color_l1_backward_ref(P, d.C, pa, pb, g, grad_or_null<T>(a), grad_or_null<T>(b));
+    });
   });
 }
 
@@ -82,24 +86,21 @@ Var smoothness_loss(const Var& depth, const Tensor& image, const Tensor& weight)
   check_dtype(image, depth.dtype(), "smoothness_loss image");
   if (weight.defined()) check_map(weight, depth.shape(), depth.dtype(), "smoothness_loss weight");
   Tensor loss = Tensor::empty({1}, depth.dtype());
-  if (depth.dtype() == DType::F32)
-    loss.data<float>()[0] = float(kernels::smoothness_forward(d.N, d.H, d.W, im.C, depth.value().data<float>(),
-                                                              image.data<float>(),
-                                                              weight.defined() ? weight.data<float>() : nullptr));
-  else
-    loss.data<double>()[0] = kernels::smoothness_forward_ref(d.N, d.H, d.W, im.C, depth.value().data<double>(),
-                                                             image.data<double>(),
-                                                             weight.defined() ? weight.data<double>() : nullptr);
+  run_kernel(depth.dtype(), [&](auto t, auto fast) {
+    using T = decltype(t);
+    const T *pd = depth.value().data<T>(), *pi = image.data<T>(), *pw = weight.defined() ? weight.data<T>() : nullptr;
+    if constexpr (fast) loss.data<T>()[0] = T(kernels::smoothness_forward(d.N, d.H, d.W, im.C, pd, pi, pw));
+    else loss.data<T>()[0] = T(kernels::smoothness_forward_ref(d.N, d.H, d.W, im.C, pd, pi, pw));
+  });
   return record_op("smoothness_loss", loss, {depth}, [depth, image, weight, d, im](const Tensor& g) {
     if (!depth.requires_grad()) return;
-    if (g.dtype() == DType::F32)
-      kernels::smoothness_backward(d.N, d.H, d.W, im.C, depth.value().data<float>(), image.data<float>(),
-                                   weight.defined() ? weight.data<float>() : nullptr, double(g.data<float>()[0]),
-                                   depth.grad().data<float>());
-    else
-      kernels::smoothness_backward_ref(d.N, d.H, d.W, im.C, depth.value().data<double>(), image.data<double>(),
-                                       weight.defined() ? weight.data<double>() : nullptr, g.data<double>()[0],
-                                       depth.grad().data<double>());
+    run_kernel(g.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      const T *pd = depth.value().data<T>(), *pi = image.data<T>(), *pw = weight.defined() ? weight.data<T>() : nullptr;
+      const double gl = double(g.data<T>()[0]);
+      if constexpr (fast) kernels::smoothness_backward(d.N, d.H, d.W, im.C, pd, pi, pw, gl, depth.grad().data<T>());
+      else kernels::smoothness_backward_ref(d.N, d.H, d.W, im.C, pd, pi, pw, gl, depth.grad().data<T>());
+    });
   });
 }
 
@@ -111,20 +112,21 @@ Var sparse_l1_loss(const Var& depth, const Tensor& z, const Tensor& v) {
   check_map(v, depth.shape(), depth.dtype(), "sparse_l1_loss validity");
   const int64_t HW = int64_t(d.H) * d.W;
   Tensor loss = Tensor::empty({1}, depth.dtype());
-  if (depth.dtype() == DType::F32)
-    loss.data<float>()[0] =
-        float(kernels::sparse_l1_forward(d.N, HW, depth.value().data<float>(), z.data<float>(), v.data<float>()));
-  else
-    loss.data<double>()[0] =
-        kernels::sparse_l1_forward_ref(d.N, HW, depth.value().data<double>(), z.data<double>(), v.data<double>());
+  run_kernel(depth.dtype(), [&](auto t, auto fast) {
+    using T = decltype(t);
+    const T *pd = depth.value().data<T>(), *pz = z.data<T>(), *pv = v.data<T>();
+    if constexpr (fast) loss.data<T>()[0] = T(kernels::sparse_l1_forward(d.N, HW, pd, pz, pv));
+    else loss.data<T>()[0] = T(kernels::sparse_l1_forward_ref(d.N, HW, pd, pz, pv));
+  });
   return record_op("sparse_l1_loss", loss, {depth}, [depth, z, v, d, HW](const Tensor& g) {
     if (!depth.requires_grad()) return;
-    if (g.dtype() == DType::F32)
-      kernels::sparse_l1_backward(d.N, HW, depth.value().data<float>(), z.data<float>(), v.data<float>(),
-                                  double(g.data<float>()[0]), depth.grad().data<float>());
-    else
-      kernels::sparse_l1_backward_ref(d.N, HW, depth.value().data<double>(), z.data<double>(), v.data<double>(),
-                                      g.data<double>()[0], depth.grad().data<double>());
+    run_kernel(g.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      const T *pd = depth.value().data<T>(), *pz = z.data<T>(), *pv = v.data<T>();
+      const double gl = double(g.data<T>()[0]);
+      if constexpr (fast) kernels::sparse_l1_backward(d.N, HW, pd, pz, pv, gl, depth.grad().data<T>());
+      else kernels::sparse_l1_backward_ref(d.N, HW, pd, pz, pv, gl, depth.grad().data<T>());
+    });
   });
 }
 

@@ -3,6 +3,7 @@
 #include <memory>
 #include <vector>
 
+#include "engine/dispatch.h"
 #include "kernels/pool.h"
 
 namespace mondi {
@@ -18,16 +19,18 @@ Var pool_op(const char* name, kernels::PoolKind kind, const Var& x, int s) {
   const bool need_arg = grad_enabled() && x.requires_grad();
   auto arg = std::make_shared<std::vector<int32_t>>(need_arg ? x.numel() : 0);
   int32_t* ap = need_arg ? arg->data() : nullptr;
-  if (x.dtype() == DType::F32)
-    kernels::pool2d_forward(kind, N, H, W, C, s, x.value().data<float>(), y.data<float>(), ap);
-  else
-    kernels::pool2d_forward_ref(kind, N, H, W, C, s, x.value().data<double>(), y.data<double>(), ap);
+  run_kernel(x.dtype(), [&](auto t, auto fast) {
+    using T = decltype(t);
+    if constexpr (fast) kernels::pool2d_forward(kind, N, H, W, C, s, x.value().data<T>(), y.data<T>(), ap);
+    else kernels::pool2d_forward_ref(kind, N, H, W, C, s, x.value().data<T>(), y.data<T>(), ap);
+  });
   return record_op(name, y, {x}, [x, arg, N, H, W, C, s](const Tensor& gy) {
     if (!x.requires_grad() || arg->empty()) return;
-    if (gy.dtype() == DType::F32)
-      kernels::pool2d_backward(N, H, W, C, s, arg->data(), gy.data<float>(), x.grad().data<float>());
-    else
-      kernels::pool2d_backward_ref(N, H, W, C, arg->data(), gy.data<double>(), x.grad().data<double>());
+    run_kernel(gy.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      if constexpr (fast) kernels::pool2d_backward(N, H, W, C, s, arg->data(), gy.data<T>(), x.grad().data<T>());
+      else kernels::pool2d_backward_ref(N, H, W, C, arg->data(), gy.data<T>(), x.grad().data<T>());
+    });
   });
 }
 
