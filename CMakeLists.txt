@@ -55,6 +55,9 @@ function(mondi_layer name dir)
 endfunction()
 
 mondi_layer(mondi_kernels kernels mondi_xsimd OpenMP::OpenMP_CXX Eigen3::Eigen)
+# Eigen serves small dense algebra outside the hot kernels; it must not start OpenMP work of its own
+# (the project's parallel loops split work by shape so results never depend on the thread count).
+target_compile_definitions(mondi_kernels PUBLIC EIGEN_DONT_PARALLELIZE)
 mondi_layer(mondi_engine engine mondi_kernels PkgConfig::STB Threads::Threads)
 # MPI is optional: without it (or with -DMONDI_MPI=OFF) every run is a single process.
 if(MONDI_MPI)

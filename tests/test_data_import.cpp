@@ -220,6 +220,7 @@ TEST_CASE("import-rgbd on the TUM sample (plain N.png / N_depth.png, intrinsics 
 }
 
 TEST_CASE("import-rgbd: a TUM folder with rgb.txt, depth.txt and groundtruth.txt") {
+  const double kYaw = 10.0 * 3.14159265358979323846 / 180.0;
   auto in = temp_folder("import_tum_txt_in"), out = temp_folder("import_tum_txt_out");
   fs::create_directories(in / "rgb");
   fs::create_directories(in / "depth");
@@ -237,7 +238,10 @@ TEST_CASE("import-rgbd: a TUM folder with rgb.txt, depth.txt and groundtruth.txt
     rgb << line;
     std::snprintf(line, sizeof line, "%.6f depth/%d.png\n", t + 0.004, k);
     dep << line;
-    std::snprintf(line, sizeof line, "%.6f %.3f 0 0 0 0 0 1\n", t - 0.002, 0.1 * k);
+    // yaw of 10° more per frame about z, as an unnormalised quaternion (norm 2)
+    const double half = 0.5 * kYaw * k;
+    std::snprintf(line, sizeof line, "%.6f %.3f 0 0 0 0 %.17g %.17g\n", t - 0.002, 0.1 * k, 2 * std::sin(half),
+                  2 * std::cos(half));
     gt << line;
   }
   rgb.close(), dep.close(), gt.close();
@@ -253,8 +257,16 @@ TEST_CASE("import-rgbd: a TUM folder with rgb.txt, depth.txt and groundtruth.txt
   CHECK(r.n_singles == 2);
   REQUIRE(r.wrote_poses);
   RelativePoses p = read_pose_file((out / "data" / in.filename() / "pose" / "100.033000.txt").string());
-  CHECK(p.to_prev[3] == doctest::Approx(0.1));   // camera moves +x 0.1 m per frame: X_{t-1} = X_t + 0.1
-  CHECK(p.to_next[3] == doctest::Approx(-0.1));
+  // Frame 1: T_{t→t−1} = T_0⁻¹ T_1 = [R(θ), (0.1, 0, 0)]; T_{t→t+1} = T_2⁻¹ T_1 = [R(−θ), R(−2θ)(−0.1, 0, 0)].
+  CHECK(p.to_prev[0] == doctest::Approx(std::cos(kYaw)));
+  CHECK(p.to_prev[1] == doctest::Approx(-std::sin(kYaw)));
+  CHECK(p.to_prev[4] == doctest::Approx(std::sin(kYaw)));
+  CHECK(p.to_prev[3] == doctest::Approx(0.1));
+  CHECK(p.to_prev[7] == doctest::Approx(0.0));
+  CHECK(p.to_next[1] == doctest::Approx(std::sin(kYaw)));
+  CHECK(p.to_next[3] == doctest::Approx(-0.1 * std::cos(2 * kYaw)));
+  CHECK(p.to_next[7] == doctest::Approx(0.1 * std::sin(2 * kYaw)));
+  CHECK(p.to_next[15] == 1.0);
   Tensor g = read_depth((out / "data" / in.filename() / "ground_truth" / "100.033000.png").string());
   CHECK(g.at({3, 4}) == std::floor(1.1 * 256) / 256);
   fs::remove_all(in);

@@ -1,3 +1,6 @@
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
 #include "train/data/formats.h"
 
 #include <cmath>
@@ -218,22 +221,21 @@ void write_pose_file(const std::string& path, const RelativePoses& poses) {
 
 Mat4 mat4_identity() { return {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; }
 
+namespace {
+using RowMat4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
+}  // namespace
+
 Mat4 mat4_mul(const Mat4& a, const Mat4& b) {
-  Mat4 c{};
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) {
-      double s = 0;
-      for (int k = 0; k < 4; ++k) s += a[4 * i + k] * b[4 * k + j];
-      c[4 * i + j] = s;
-    }
+  Mat4 c;
+  Eigen::Map<RowMat4>(c.data()) = Eigen::Map<const RowMat4>(a.data()) * Eigen::Map<const RowMat4>(b.data());
   return c;
 }
 
 Mat4 mat4_rigid_inverse(const Mat4& T) {
-  Mat4 r = mat4_identity();
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) r[4 * i + j] = T[4 * j + i];
-  for (int i = 0; i < 3; ++i) r[4 * i + 3] = -(r[4 * i] * T[3] + r[4 * i + 1] * T[7] + r[4 * i + 2] * T[11]);
+  Eigen::Isometry3d iso;
+  iso.matrix() = Eigen::Map<const RowMat4>(T.data());
+  Mat4 r;
+  Eigen::Map<RowMat4>(r.data()) = iso.inverse(Eigen::Isometry).matrix();
   return r;
 }
 

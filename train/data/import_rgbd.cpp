@@ -1,3 +1,6 @@
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
 #include "train/data/import_rgbd.h"
 
 #include <algorithm>
@@ -82,14 +85,16 @@ Mat4 pose_from_tum(const std::vector<std::string>& f, const std::string& where) 
   } catch (const std::exception&) {
     throw import_error(where + ": malformed pose");
   }
-  double tx = v[0], ty = v[1], tz = v[2], qx = v[3], qy = v[4], qz = v[5], qw = v[6];
-  const double n = std::sqrt(qx * qx + qy * qy + qz * qz + qw * qw);
-  if (!(n > 0)) throw import_error(where + ": zero quaternion");
-  qx /= n, qy /= n, qz /= n, qw /= n;
-  return {1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * qw),     2 * (qx * qz + qy * qw),     tx,
-          2 * (qx * qy + qz * qw),     1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * qw),     ty,
-          2 * (qx * qz - qy * qw),     2 * (qy * qz + qx * qw),     1 - 2 * (qx * qx + qy * qy), tz,
-          0, 0, 0, 1};
+  // TUM order: tx ty tz qx qy qz qw (Eigen's constructor takes w first).
+  Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+  if (!(q.norm() > 0) || !std::isfinite(q.norm())) throw import_error(where + ": zero or non-finite quaternion");
+  const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
+  Mat4 T = mat4_identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) T[std::size_t(4 * i + j)] = R(i, j);
+    T[std::size_t(4 * i + 3)] = v[i];
+  }
+  return T;
 }
 
 Mat4 read_mat4(const std::string& path) {
