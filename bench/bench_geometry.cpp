@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "bench/bench_common.h"
+#include "tests/cases/grid_sample_cases.h"
 #include "engine/rng.h"
 #include "kernels/backproject.h"
 #include "kernels/grid_sample.h"
@@ -28,7 +29,14 @@ using namespace mondi::kernels;
 
 namespace {
 
-constexpr int N = 8, H = 448, W = 576, C = 3;
+// The kGridBench case of tests/cases/grid_sample_cases.h (warping an image onto its own grid).
+constexpr cases::GridSampleCase kCase = [] {
+  for (const cases::GridSampleCase& c : cases::kGridSampleCases)
+    if (c.uses & cases::kGridBench) return c;
+  return cases::GridSampleCase{};
+}();
+static_assert(kCase.N > 0 && kCase.Ho == kCase.H && kCase.Wo == kCase.W, "one same-size bench case");
+constexpr int N = kCase.N, H = kCase.H, W = kCase.W, C = kCase.C;
 constexpr int64_t P = int64_t(N) * H * W;
 
 std::vector<float> uniform(int64_t n, uint64_t seed, float lo, float hi) {

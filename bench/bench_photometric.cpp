@@ -21,13 +21,22 @@
 #include "kernels/photometric.h"
 #include "kernels/pool.h"
 #include "kernels/ssim.h"
+#include "tests/cases/photometric_cases.h"
+#include "tests/cases/pool_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
 
 namespace {
 
-constexpr int N = 8, H = 448, W = 576, C = 3;
+// The kPhotometricBench case of tests/cases/photometric_cases.h.
+constexpr cases::ImageCase kCase = [] {
+  for (const cases::ImageCase& c : cases::kPhotometricCases)
+    if (c.uses & cases::kPhotometricBench) return c;
+  return cases::ImageCase{};
+}();
+static_assert(kCase.N > 0, "one bench case");
+constexpr int N = kCase.N, H = kCase.H, W = kCase.W, C = kCase.C;
 constexpr int64_t P = int64_t(N) * H * W, E = P * C;
 
 std::vector<float> uniform(int64_t n, uint64_t seed, float lo, float hi) {
@@ -185,28 +194,31 @@ BENCHMARK(BM_ssim_forward_backward_ref)->MeasureProcessCPUTime()->UseRealTime()-
 BENCHMARK(BM_color_l1_forward_backward)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_smoothness_forward_backward)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_sparse_l1_forward_backward)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
-// Args: window, kind (0 max, 1 min over non-zero), with source indices.
-BENCHMARK(BM_pool_forward)
-    ->ArgNames({"s", "min", "arg"})
-    ->Args({15, 0, 0})
-    ->Args({29, 0, 0})
-    ->Args({15, 0, 1})
-    ->Args({29, 0, 1})
-    ->Args({15, 1, 0})
-    ->Args({29, 1, 0})
-    ->MeasureProcessCPUTime()
-    ->UseRealTime()
-    ->Unit(benchmark::kMillisecond);
+// Args: window (kPoolBenchWindows of tests/cases/pool_cases.h), kind (0 max, 1 min over non-zero),
+// with source indices.
+void pool_args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"s", "min", "arg"});
+  for (int kind : {0, 1})
+    for (int arg : {0, 1})
+      if (kind == 0 || arg == 0)
+        for (int s : cases::kPoolBenchWindows) b->Args({s, kind, arg});
+}
+void pool_backward_args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"s", "min"});
+  for (int kind : {0, 1})
+    for (int s : cases::kPoolBenchWindows) b->Args({s, kind});
+}
+BENCHMARK(BM_pool_forward)->Apply(pool_args)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_pool_forward_backward)
-    ->ArgNames({"s", "min"})
-    ->Args({15, 0})
-    ->Args({29, 0})
-    ->Args({15, 1})
-    ->Args({29, 1})
+    ->Apply(pool_backward_args)
     ->MeasureProcessCPUTime()
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_pool_backward)->ArgNames({"s"})->Arg(15)->Arg(29)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_pool_forward_ref)->ArgNames({"s"})->Arg(15)->Arg(29)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+void pool_window_args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"s"});
+  for (int s : cases::kPoolBenchWindows) b->Arg(s);
+}
+BENCHMARK(BM_pool_backward)->Apply(pool_window_args)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_pool_forward_ref)->Apply(pool_window_args)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

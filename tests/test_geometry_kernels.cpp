@@ -13,6 +13,7 @@
 #include "kernels/backproject.h"
 #include "kernels/grid_sample.h"
 #include "kernels/reproject.h"
+#include "tests/cases/grid_sample_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -456,14 +457,7 @@ TEST_CASE("grid sample: identity and integer shifts reproduce the image exactly"
 }
 
 TEST_CASE("grid sample: fast versus reference (forward, both gradients), thread determinism") {
-  struct Case {
-    int N, H, W, C, Ho, Wo;
-  };
-  for (Case cs : {Case{2, 7, 9, 3, 7, 9}, Case{1, 5, 6, 1, 9, 4}, Case{3, 11, 13, 5, 6, 17}, Case{1, 1, 1, 3, 2, 3},
-                  Case{2, 33, 20, 2, 25, 19}, Case{2, 9, 40, 3, 7, 37}, Case{1, 6, 50, 4, 5, 48},
-                  Case{2, 8, 35, 1, 8, 35}, Case{1, 7, 21, 6, 9, 33},
-                  // tall images with random coordinates: the bucketed image-gradient path
-                  Case{1, 130, 9, 3, 20, 17}, Case{2, 140, 5, 1, 9, 8}, Case{1, 129, 6, 5, 7, 21}}) {
+  for (const cases::GridSampleCase& cs : cases::grid_sample_cases(cases::kGridKernelTest)) {
     for (Padding pad : {Padding::Border, Padding::Zeros}) {
       SampleGeom g{cs.N, cs.H, cs.W, cs.C, cs.Ho, cs.Wo, pad};
       CAPTURE(cs.H);
@@ -548,8 +542,9 @@ TEST_CASE("grid sample: PyTorch boundary semantics of the coordinate gradient") 
 
 TEST_CASE("grid sample: float64 gradient checks of the reference (image and coordinates)") {
   for (Padding pad : {Padding::Border, Padding::Zeros})
-    for (int C : {1, 3}) {
-      SampleGeom g{2, 5, 6, C, 4, 7, pad};
+    for (const cases::GridSampleCase& cs : cases::grid_sample_cases(cases::kGridGradCheck)) {
+      const int C = cs.C;
+      SampleGeom g{cs.N, cs.H, cs.W, C, cs.Ho, cs.Wo, pad};
       auto img = uniform(g.image_numel(), 50 + C, -1, 1);
       auto xy = smooth_coords(g.N, g.Ho, g.Wo, g.H, g.W, 51 + C, 1.5);  // some clamped / outside
       auto r = uniform(g.out_numel(), 52, -1, 1);

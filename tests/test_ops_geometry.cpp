@@ -10,6 +10,7 @@
 
 #include "engine/gradcheck.h"
 #include "engine/ops_geometry.h"
+#include "tests/cases/grid_sample_cases.h"
 
 using namespace mondi;
 
@@ -75,9 +76,10 @@ TEST_CASE("gradcheck: stereo coordinates") {
 
 TEST_CASE("gradcheck: grid sample (image and coordinates, border and zeros, clamped and outside samples)") {
   for (auto pad : {kernels::Padding::Border, kernels::Padding::Zeros})
-    for (int C : {1, 3}) {
-      Tensor img = random_tensor({2, 5, 6, C}, 6 + C, -1, 1);
-      Tensor xy = coords(2, 4, 7, 5, 6, 7 + C, 1.5);
+    for (const cases::GridSampleCase& c : cases::grid_sample_cases(cases::kGridGradCheck)) {
+      const int C = c.C;
+      Tensor img = random_tensor({c.N, c.H, c.W, C}, 6 + C, -1, 1);
+      Tensor xy = coords(c.N, c.Ho, c.Wo, c.H, c.W, 7 + C, 1.5);
       expect_ok(gradcheck([pad](auto& x) { return grid_sample(x[0], x[1], pad); }, {img, xy}),
                 pad == kernels::Padding::Border ? "grid_sample border" : "grid_sample zeros");
     }

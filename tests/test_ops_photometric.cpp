@@ -9,6 +9,8 @@
 #include "engine/gradcheck.h"
 #include "engine/ops_photometric.h"
 #include "engine/ops_pool.h"
+#include "tests/cases/photometric_cases.h"
+#include "tests/cases/pool_cases.h"
 
 using namespace mondi;
 
@@ -41,13 +43,15 @@ Tensor separated(const Shape& shape, int zero_every = 0) {
 }  // namespace
 
 TEST_CASE("gradcheck: ssim residual w.r.t. both images (both scores), colour L1") {
-  Tensor a = random_tensor({2, 5, 7, 3}, 1, 0, 1), b = random_tensor({2, 5, 7, 3}, 2, 0, 1);
-  expect_ok(gradcheck([](auto& v) { return ssim_residual(v[0], v[1]); }, {a, b}), "ssim clamped sum");
-  expect_ok(gradcheck([](auto& v) { return ssim_residual(v[0], v[1], kernels::SsimScore::PaperOneMinusMean); }, {a, b}),
-            "ssim 1-SSIM");
-  Tensor c = random_tensor({1, 4, 3, 5}, 3, 0, 1), e = random_tensor({1, 4, 3, 5}, 4, 0, 1);
-  expect_ok(gradcheck([](auto& v) { return ssim_residual(v[0], v[1]); }, {c, e}), "ssim 5 channels");
-  expect_ok(gradcheck([](auto& v) { return color_l1(v[0], v[1]); }, {a, b}), "color l1");
+  for (const cases::ImageCase& d : cases::photometric_cases(cases::kGradCheck)) {
+    INFO(d.N << "x" << d.H << "x" << d.W << "x" << d.C);
+    Tensor a = random_tensor({d.N, d.H, d.W, d.C}, 1, 0, 1), b = random_tensor({d.N, d.H, d.W, d.C}, 2, 0, 1);
+    expect_ok(gradcheck([](auto& v) { return ssim_residual(v[0], v[1]); }, {a, b}), "ssim clamped sum");
+    expect_ok(gradcheck([](auto& v) { return ssim_residual(v[0], v[1], kernels::SsimScore::PaperOneMinusMean); },
+                        {a, b}),
+              "ssim 1-SSIM");
+    expect_ok(gradcheck([](auto& v) { return color_l1(v[0], v[1]); }, {a, b}), "color l1");
+  }
 }
 
 TEST_CASE("gradcheck: smoothness (with and without weight map) and sparse L1") {
@@ -63,10 +67,13 @@ TEST_CASE("gradcheck: smoothness (with and without weight map) and sparse L1") {
 
 TEST_CASE("gradcheck: stride-1 max pool and min-over-non-zero pool (tie-free inputs)") {
   // (Zeros of a sparse input are not differentiable points of the min pool: ±h makes them candidates.)
-  Tensor x = separated({2, 7, 9, 2});
-  for (int s : {3, 5, 11}) {
-    expect_ok(gradcheck([s](auto& v) { return max_pool_stride1(v[0], s); }, {x}), "max pool");
-    expect_ok(gradcheck([s](auto& v) { return min_nonzero_pool(v[0], s); }, {x}), "min pool");
+  for (const cases::PoolCase& c : cases::pool_cases(cases::kPoolGradCheck)) {
+    Tensor x = separated({c.N, c.H, c.W, c.C});
+    for (int s : cases::kPoolGradCheckWindows) {
+      INFO(c.N << "x" << c.H << "x" << c.W << "x" << c.C << " window " << s);
+      expect_ok(gradcheck([s](auto& v) { return max_pool_stride1(v[0], s); }, {x}), "max pool");
+      expect_ok(gradcheck([s](auto& v) { return min_nonzero_pool(v[0], s); }, {x}), "min pool");
+    }
   }
 }
 

@@ -14,6 +14,7 @@
 #include "engine/rng.h"
 #include "kernels/photometric.h"
 #include "kernels/ssim.h"
+#include "tests/cases/photometric_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -66,19 +67,13 @@ template <class F> void with_threads(int n, F&& f) {
   omp_set_num_threads(prev);
 }
 
-struct Dims {
-  int N, H, W, C;
-};
-
 }  // namespace
 
 // ------------------------------------------------------------------------------------------------ SSIM
 
 TEST_CASE("ssim fast kernel matches the float64 reference (forward and backward, both scores)") {
-  const Dims shapes[] = {{1, 2, 2, 3}, {2, 7, 9, 3}, {1, 5, 3, 5}, {2, 37, 41, 3}, {1, 70, 23, 1},
-                         {1, 33, 64, 3}, {2, 2, 2, 1}, {1, 3, 17, 1}, {1, 40, 2, 1}, {1, 65, 3, 3}};
   for (SsimScore mode : {SsimScore::ReferenceClampedSum, SsimScore::PaperOneMinusMean})
-    for (const Dims& d : shapes) {
+    for (const cases::ImageCase& d : cases::photometric_cases(cases::kSsimTest)) {
       CAPTURE(d.N); CAPTURE(d.H); CAPTURE(d.W); CAPTURE(d.C); const int mode_id = int(mode); CAPTURE(mode_id);
       const size_t E = size_t(d.N) * d.H * d.W * d.C, P = size_t(d.N) * d.H * d.W;
       auto x = uniform(E, 1, 0, 1), y = uniform(E, 2, 0, 1), g = uniform(P, 3, -1, 1);
@@ -140,7 +135,8 @@ TEST_CASE("ssim reflection padding mirrors without repeating the edge") {
 }
 
 TEST_CASE("ssim fast kernels are bitwise identical for 1 and 2 threads") {
-  const int N = 3, H = 45, W = 37, C = 3;
+  for (const cases::ImageCase& d : cases::photometric_cases(cases::kSsimThreads)) {
+  const int N = d.N, H = d.H, W = d.W, C = d.C;
   const size_t E = size_t(N) * H * W * C, P = size_t(N) * H * W;
   auto x = to_float(uniform(E, 5, 0, 1)), y = to_float(uniform(E, 6, 0, 1)), g = to_float(uniform(P, 7, -1, 1));
   std::vector<float> s1(P), s2(P), dx1(E, 0), dy1(E, 0), dx2(E, 0), dy2(E, 0);
@@ -155,11 +151,12 @@ TEST_CASE("ssim fast kernels are bitwise identical for 1 and 2 threads") {
   CHECK(s1 == s2);
   CHECK(dx1 == dx2);
   CHECK(dy1 == dy2);
+  }
 }
 
 TEST_CASE("ssim float64 reference gradient matches central differences (both images, both scores)") {
   for (SsimScore mode : {SsimScore::ReferenceClampedSum, SsimScore::PaperOneMinusMean})
-    for (Dims d : {Dims{1, 2, 3, 3}, Dims{2, 5, 7, 3}, Dims{1, 4, 3, 5}}) {
+    for (const cases::ImageCase& d : cases::photometric_cases(cases::kGradCheck)) {
       CAPTURE(d.H); CAPTURE(d.W); const int mode_id = int(mode); CAPTURE(mode_id);
       const size_t E = size_t(d.N) * d.H * d.W * d.C, P = size_t(d.N) * d.H * d.W;
       auto x = uniform(E, 8, 0, 1), y = uniform(E, 9, 0, 1), r = uniform(P, 10, -1, 1);
@@ -193,8 +190,9 @@ TEST_CASE("ssim rejects images too small for reflection padding") {
 // ------------------------------------------------------------------------------------------------ colour L1
 
 TEST_CASE("colour L1: fast matches reference, exact integers, sign(0) = 0, gradient check") {
-  for (int C : {1, 3, 5}) {
-    const int64_t P = 7 * 9 * 2;
+  for (const cases::ImageCase& s : cases::photometric_cases(cases::kLossTest)) {
+    const int C = s.C;
+    const int64_t P = int64_t(s.N) * s.H * s.W;
     auto a = uniform(size_t(P) * C, 12, 0, 1), b = uniform(size_t(P) * C, 13, 0, 1), g = uniform(size_t(P), 14, -1, 1);
     auto af = to_float(a), bf = to_float(b), gf = to_float(g);
     std::vector<float> c(P), da(P * C, 0), db(P * C, 0);
@@ -257,7 +255,7 @@ TEST_CASE("smoothness: hand-computed case") {
 }
 
 TEST_CASE("smoothness: fast matches reference, thread determinism, float64 gradient check") {
-  for (Dims s : {Dims{2, 7, 9, 3}, Dims{1, 13, 5, 1}, Dims{3, 6, 11, 5}})
+  for (const cases::ImageCase& s : cases::photometric_cases(cases::kLossTest))
     for (bool weighted : {false, true}) {
       CAPTURE(s.H); CAPTURE(s.W); CAPTURE(weighted);
       const size_t P = size_t(s.N) * s.H * s.W;
@@ -298,8 +296,9 @@ TEST_CASE("sparse L1: hand-computed case, empty validity contributes 0") {
 }
 
 TEST_CASE("sparse L1: fast matches reference, thread determinism, float64 gradient check") {
-  const int N = 3;
-  const int64_t HW = 7 * 9;
+  for (const cases::ImageCase& s : cases::photometric_cases(cases::kLossTest)) {
+  const int N = s.N;
+  const int64_t HW = int64_t(s.H) * s.W;
   auto d = uniform(N * HW, 18, 0.1, 5), z = uniform(N * HW, 19, 0.1, 5), u = uniform(N * HW, 20, 0, 1);
   std::vector<double> v(N * HW);
   for (size_t i = 0; i < v.size(); ++i) v[i] = u[i] < 0.3 ? 1.0 : 0.0;
@@ -321,5 +320,6 @@ TEST_CASE("sparse L1: fast matches reference, thread determinism, float64 gradie
   sparse_l1_backward_ref(N, HW, d.data(), z.data(), v.data(), 2.0, gr.data());
   CHECK(max_abs_diff(to_double(g1), gr) < 1e-6);
   auto f = [&] { return 2.0 * sparse_l1_forward_ref(N, HW, d.data(), z.data(), v.data()); };
-  CHECK(numeric_gradient_error(d, gr, f, 189) < 1e-6);
+  CHECK(numeric_gradient_error(d, gr, f, int(std::min<int64_t>(N * HW, 200))) < 1e-6);
+  }
 }

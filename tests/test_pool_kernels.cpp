@@ -12,6 +12,7 @@
 
 #include "engine/rng.h"
 #include "kernels/pool.h"
+#include "tests/cases/pool_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -38,6 +39,12 @@ struct Dims {
   int N, H, W, C;
 };
 
+std::vector<Dims> shapes_for(cases::PoolUse use) {
+  std::vector<Dims> v;
+  for (const cases::PoolCase& c : cases::pool_cases(use)) v.push_back({c.N, c.H, c.W, c.C});
+  return v;
+}
+
 void check_against_reference(PoolKind kind, const Dims& d, int s, const std::vector<float>& x) {
   const size_t E = size_t(d.N) * d.H * d.W * d.C;
   std::vector<float> y(E, -7), yr(E, -7);
@@ -56,10 +63,8 @@ void check_against_reference(PoolKind kind, const Dims& d, int s, const std::vec
 }  // namespace
 
 TEST_CASE("pool fast kernel equals the reference exactly (values, indices, backward) on tie-heavy data") {
-  const Dims shapes[] = {{1, 7, 9, 1}, {2, 5, 3, 3}, {1, 1, 1, 1}, {2, 41, 37, 1}, {1, 70, 19, 2},
-                         {1, 33, 64, 1}, {1, 40, 1, 1}, {1, 1, 40, 3}};
-  for (const Dims& d : shapes)
-    for (int s : {1, 3, 5, 7, 9, 15, 17, 29, 31})
+  for (const Dims& d : shapes_for(cases::kPoolTest))
+    for (int s : cases::kPoolWindows)
       for (PoolKind kind : {PoolKind::Max, PoolKind::MinNonZero})
         for (double p_zero : {0.0, 0.5, 0.97}) {
           CAPTURE(d.N); CAPTURE(d.H); CAPTURE(d.W); CAPTURE(d.C); CAPTURE(s); const int kind_id = int(kind); CAPTURE(kind_id); CAPTURE(p_zero);
@@ -69,15 +74,16 @@ TEST_CASE("pool fast kernel equals the reference exactly (values, indices, backw
 }
 
 TEST_CASE("pool on real-valued sparse depth (distinct values), including negative and large depths") {
-  const Dims d{2, 48, 53, 1};
+  for (const Dims& d : shapes_for(cases::kPoolDepth)) {
   const size_t E = size_t(d.N) * d.H * d.W;
   Rng rng(3, stream_id("pool-depth"));
   std::vector<float> x(E);
   for (size_t i = 0; i < E; ++i) x[i] = rng.uniform(2 * i) < 0.9 ? 0.0f : float(rng.uniform(2 * i + 1, 0.1, 8.0));
   x[5] = -2.0f;    // negative values are ordinary values for both pools
   x[77] = 1500.f;  // beyond the reference's 999 sentinel: still the true minimum/maximum here
-  for (int s : {3, 5, 15, 29})
+  for (int s : cases::kPoolWindows)
     for (PoolKind kind : {PoolKind::Max, PoolKind::MinNonZero}) check_against_reference(kind, d, s, x);
+  }
 }
 
 TEST_CASE("ties go to the first candidate in row-major order of the window") {
@@ -138,14 +144,14 @@ TEST_CASE("min over non-zero: empty windows give 0 and no gradient; 3x3 min-dila
 }
 
 TEST_CASE("pool kernels are bitwise identical for 1 and 2 threads") {
-  const Dims d{3, 75, 41, 2};
+  for (const Dims& d : shapes_for(cases::kPoolThreads)) {
   const size_t E = size_t(d.N) * d.H * d.W * d.C;
   Rng rng(4, stream_id("pool-threads"));
   std::vector<float> x(E), dy(E);
   for (size_t i = 0; i < E; ++i) x[i] = rng.uniform(2 * i) < 0.8 ? 0.0f : float(rng.uniform(2 * i + 1));
   for (size_t i = 0; i < E; ++i) dy[i] = float(rng.normal(i + 3 * E));
   for (PoolKind kind : {PoolKind::Max, PoolKind::MinNonZero})
-    for (int s : {5, 29}) {
+    for (int s : cases::kPoolWindows) {
       std::vector<float> y1(E), y2(E), dx1(E, 0), dx2(E, 0);
       std::vector<int32_t> a1(E), a2(E);
       with_threads(1, [&] {
@@ -160,16 +166,17 @@ TEST_CASE("pool kernels are bitwise identical for 1 and 2 threads") {
       CHECK(a1 == a2);
       CHECK(dx1 == dx2);
     }
+  }
 }
 
 TEST_CASE("pool float64 reference gradient matches central differences on tie-free data") {
-  const Dims d{2, 6, 7, 2};
+  for (const Dims& d : shapes_for(cases::kPoolGradCheck)) {
   const size_t E = size_t(d.N) * d.H * d.W * d.C;
   Rng rng(5, stream_id("pool-grad"));
   // Distinct values well apart (a shuffled grid with spacing 0.01) so ±h never changes a winner.
   std::vector<double> x(E), r(E);
   for (size_t i = 0; i < E; ++i) x[i] = 0.5 + 0.01 * double((i * 37) % E), r[i] = rng.uniform(i, -1, 1);
-  for (int s : {3, 5, 9})
+  for (int s : cases::kPoolGradCheckWindows)
     for (PoolKind kind : {PoolKind::Max, PoolKind::MinNonZero}) {
       std::vector<double> y(E), g(E, 0.0);
       std::vector<int32_t> a(E);
@@ -191,6 +198,7 @@ TEST_CASE("pool float64 reference gradient matches central differences on tie-fr
       }
       CHECK(worst < 1e-7);
     }
+  }
 }
 
 TEST_CASE("pool rejects even windows and bad shapes") {

@@ -1,0 +1,50 @@
+#pragma once
+// The one case list of bilinear sampling (kernels/grid_sample.h): an N×H×W×C source sampled at Ho×Wo
+// points per image. Every consumer reads it from here:
+//   kKernelTest  tests/test_geometry_kernels.cpp: fast forward and both gradients against the reference,
+//                1 against 2 threads (random coordinates; the tall images take the bucketed
+//                image-gradient path);
+//   kGradCheck   the float64 central-difference checks of the kernel (test_geometry_kernels.cpp) and of
+//                the grid_sample op (tests/test_ops_geometry.cpp), each with both paddings;
+//   kBench       bench/bench_geometry.cpp, whose other geometry benchmarks (reprojection, backprojection,
+//                stereo) use the same N×H×W.
+#include <vector>
+
+namespace mondi::cases {
+
+enum GridSampleUse : unsigned { kGridKernelTest = 1, kGridGradCheck = 2, kGridBench = 4 };
+
+struct GridSampleCase {
+  int N, H, W, C, Ho, Wo;
+  unsigned uses;
+};
+
+inline constexpr GridSampleCase kGridSampleCases[] = {
+    {2, 7, 9, 3, 7, 9, kGridKernelTest},
+    {1, 5, 6, 1, 9, 4, kGridKernelTest},
+    {3, 11, 13, 5, 6, 17, kGridKernelTest},
+    {1, 1, 1, 3, 2, 3, kGridKernelTest},
+    {2, 33, 20, 2, 25, 19, kGridKernelTest},
+    {2, 9, 40, 3, 7, 37, kGridKernelTest},
+    {1, 6, 50, 4, 5, 48, kGridKernelTest},
+    {2, 8, 35, 1, 8, 35, kGridKernelTest},
+    {1, 7, 21, 6, 9, 33, kGridKernelTest},
+    // tall images with random coordinates: the bucketed image-gradient path
+    {1, 130, 9, 3, 20, 17, kGridKernelTest},
+    {2, 140, 5, 1, 9, 8, kGridKernelTest},
+    {1, 129, 6, 5, 7, 21, kGridKernelTest},
+    // float64 gradient checks (some samples clamped or outside the image)
+    {2, 5, 6, 1, 4, 7, kGridGradCheck},
+    {2, 5, 6, 3, 4, 7, kGridGradCheck},
+    // the student's training crop, batch 8, warping an RGB view
+    {8, 448, 576, 3, 448, 576, kGridBench},
+};
+
+inline std::vector<GridSampleCase> grid_sample_cases(GridSampleUse use) {
+  std::vector<GridSampleCase> v;
+  for (const GridSampleCase& c : kGridSampleCases)
+    if (c.uses & use) v.push_back(c);
+  return v;
+}
+
+}  // namespace mondi::cases
