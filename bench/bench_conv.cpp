@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "tests/cases/conv_cases.h"
+#include "tests/cases/gemm_cases.h"
 #include "kernels/conv2d.h"
 #include "kernels/gemm.h"
 #include "kernels/simd_fma.h"
@@ -170,13 +171,14 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
   benchmark::RegisterBenchmark("fma_peak/threads:1", BM_fma_peak)->Arg(1)->MeasureProcessCPUTime();
   benchmark::RegisterBenchmark("fma_peak/threads:2", BM_fma_peak)->Arg(2)->MeasureProcessCPUTime();
-  for (auto [m, n, k] : std::vector<std::array<int, 3>>{{256, 256, 256}, {1024, 1024, 1024}, {8064, 256, 2304},
-                                                        {32256, 64, 576}})
+  for (const mondi::cases::GemmCase& c : mondi::cases::gemm_cases(mondi::cases::kGemmBench)) {
+    const int m = c.M, n = c.N, k = c.K;
     benchmark::RegisterBenchmark(("sgemm/" + std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k)).c_str(),
                                  BM_sgemm)
         ->Args({m, n, k})
         ->MeasureProcessCPUTime()
         ->Unit(benchmark::kMillisecond);
+  }
   const char* pass_name[3] = {"fwd", "bwd_data", "bwd_weights"};
   for (const Case& c : cases())
     for (int p = 0; p < 3; ++p)

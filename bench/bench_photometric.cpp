@@ -219,6 +219,10 @@ void pool_window_args(benchmark::internal::Benchmark* b) {
   for (int s : cases::kPoolBenchWindows) b->Arg(s);
 }
 BENCHMARK(BM_pool_backward)->Apply(pool_window_args)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_pool_forward_ref)->Apply(pool_window_args)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_pool_forward_ref)
+    ->Apply(pool_window_args)
+    ->MeasureProcessCPUTime()
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

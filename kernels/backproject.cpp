@@ -119,7 +119,8 @@ template <class Body> void for_each_row(int N, int h, int w, const float* K, Bod
 }  // namespace
 
 void camera_coords(int N, int h, int w, const float* K, float* X) {
-  for_each_row(N, h, w, K, [&](const double* Ki, int n, int v) { coords_row(Ki, w, v, X + (int64_t(n) * h + v) * w * 3); });
+  for_each_row(N, h, w, K,
+               [&](const double* Ki, int n, int v) { coords_row(Ki, w, v, X + (int64_t(n) * h + v) * w * 3); });
 }
 
 void backproject(int N, int h, int w, const float* K, const float* z, float* xyz) {

@@ -7,8 +7,8 @@
 //
 // K is [N][3][3] row-major; K⁻¹ is the true 3×3 inverse of every sample, computed in double, and X is
 // evaluated in double and rounded once to T. This is the one place camera coordinates are formed: the
-// KB layers of the depth network (model/kb_encoder.cpp) use it through engine/ops_geometry.h. Shapes: z [N][h][w][1], X and xyz [N][h][w][3]. Backward kernels ADD into their
-// outputs. Fast float kernels split work by (sample, row) and are bitwise independent of the OpenMP
+// KB layers of the depth network (model/kb_encoder.cpp) use it through engine/ops_geometry.h.
+// Shapes: z [N][h][w][1], X and xyz [N][h][w][3]. Backward kernels ADD into their outputs. Fast float kernels split work by (sample, row) and are bitwise independent of the OpenMP
 // thread count; the *_ref templates are the plain loops they are tested against (and what float64
 // tensors run on).
 #include <cstdint>

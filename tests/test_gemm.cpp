@@ -9,6 +9,7 @@
 
 #include "engine/rng.h"
 #include "kernels/gemm.h"
+#include "tests/cases/gemm_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -62,21 +63,18 @@ void check_case(Form f, int M, int N, int K, bool accumulate, bool small_int, ui
 }  // namespace
 
 TEST_CASE("sgemm matches the reference on random and edge shapes") {
-  const int shapes[][3] = {{1, 1, 1},  {1, 17, 5},  {7, 9, 3},    {17, 1, 33}, {16, 16, 16}, {33, 47, 19},
-                           {48, 48, 0}, {95, 97, 130}, {200, 65, 77}, {13, 129, 250}, {3, 200, 2}, {101, 33, 1}};
   uint64_t seed = 1;
-  for (auto& s : shapes)
+  for (const cases::GemmCase& s : cases::gemm_cases(cases::kGemmTest))
     for (Form f : {Form::NN, Form::TN, Form::NT})
-      for (bool acc : {false, true}) check_case(f, s[0], s[1], s[2], acc, false, seed++);
+      for (bool acc : {false, true}) check_case(f, s.M, s.N, s.K, acc, false, seed++);
 }
 
 TEST_CASE("sgemm is exact on small integers") {
   uint64_t seed = 100;
   for (Form f : {Form::NN, Form::TN, Form::NT})
-    for (bool acc : {false, true}) {
-      check_case(f, 37, 50, 64, acc, true, seed++);
-      check_case(f, 5, 3, 300, acc, true, seed++);
-    }
+    for (bool acc : {false, true})
+      for (const cases::GemmCase& s : cases::gemm_cases(cases::kGemmExact))
+        check_case(f, s.M, s.N, s.K, acc, true, seed++);
   // A hand-checked product.
   const float A[] = {1, 2, 3, 4, 5, 6};     // 2×3
   const float B[] = {1, 0, -1, 2, 3, 1};    // 3×2
@@ -89,7 +87,8 @@ TEST_CASE("sgemm is exact on small integers") {
 }
 
 TEST_CASE("sgemm is bitwise independent of the thread count") {
-  const int M = 301, N = 77, K = 150;
+  for (const cases::GemmCase& s : cases::gemm_cases(cases::kGemmThreads)) {
+  const int M = s.M, N = s.N, K = s.K;
   auto A = random_vec(size_t(M) * K, 1, false), B = random_vec(size_t(K) * N, 2, false);
   std::vector<float> C1(size_t(M) * N), C2(size_t(M) * N);
   const int saved = omp_get_max_threads();
@@ -99,6 +98,7 @@ TEST_CASE("sgemm is bitwise independent of the thread count") {
   sgemm(M, N, K, A.data(), K, B.data(), N, C2.data(), N, false);
   omp_set_num_threads(saved);
   CHECK(std::memcmp(C1.data(), C2.data(), C1.size() * sizeof(float)) == 0);
+  }
 }
 
 TEST_CASE("sgemm rejects bad arguments") {
