@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "bench/bench_common.h"
-#include "tests/cases/grid_sample_cases.h"
+#include "tests/cases/geometry_cases.h"
 #include "engine/rng.h"
 #include "kernels/backproject.h"
 #include "kernels/grid_sample.h"
@@ -29,7 +29,7 @@ using namespace mondi::kernels;
 
 namespace {
 
-// The kGridBench case of tests/cases/grid_sample_cases.h (warping an image onto its own grid).
+// The kGridBench case of tests/cases/geometry_cases.h (warping an image onto its own grid).
 constexpr cases::GridSampleCase kCase = [] {
   for (const cases::GridSampleCase& c : cases::kGridSampleCases)
     if (c.uses & cases::kGridBench) return c;

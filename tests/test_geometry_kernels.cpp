@@ -13,7 +13,7 @@
 #include "kernels/backproject.h"
 #include "kernels/grid_sample.h"
 #include "kernels/reproject.h"
-#include "tests/cases/grid_sample_cases.h"
+#include "tests/cases/geometry_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -123,17 +123,18 @@ TEST_CASE("backprojection: pinhole camera coordinates, fast equals reference, gr
         CHECK(x[2] == 1.0f);
       }
 
-  for (auto [Hh, Ww] : {std::pair{7, 9}, std::pair{1, 1}, std::pair{13, 31}}) {
-    auto Kd = intrinsics(3, Hh, Ww, 5);
+  for (const cases::PixelGridCase& c : cases::kPixelGridCases) {
+    const int Nn = c.N, Hh = c.H, Ww = c.W;
+    auto Kd = intrinsics(Nn, Hh, Ww, 5);
     auto Kf = to_float(Kd);
-    auto z = to_float(uniform(3 * Hh * Ww, 6, 0.5, 10));
-    std::vector<float> a(3 * Hh * Ww * 3), b(a.size()), ga(z.size(), 0.5f), gb(z.size(), 0.5f);
-    backproject(3, Hh, Ww, Kf.data(), z.data(), a.data());
-    backproject_ref(3, Hh, Ww, Kf.data(), z.data(), b.data());
+    auto z = to_float(uniform(Nn * Hh * Ww, 6, 0.5, 10));
+    std::vector<float> a(Nn * Hh * Ww * 3), b(a.size()), ga(z.size(), 0.5f), gb(z.size(), 0.5f);
+    backproject(Nn, Hh, Ww, Kf.data(), z.data(), a.data());
+    backproject_ref(Nn, Hh, Ww, Kf.data(), z.data(), b.data());
     CHECK(a == b);
     auto dxyz = to_float(uniform(a.size(), 7, -1, 1));
-    backproject_backward(3, Hh, Ww, Kf.data(), dxyz.data(), ga.data());
-    backproject_backward_ref(3, Hh, Ww, Kf.data(), dxyz.data(), gb.data());
+    backproject_backward(Nn, Hh, Ww, Kf.data(), dxyz.data(), ga.data());
+    backproject_backward_ref(Nn, Hh, Ww, Kf.data(), dxyz.data(), gb.data());
     CHECK(max_abs_diff(to_double(ga), to_double(gb)) <= 1e-5);
   }
 
@@ -257,7 +258,8 @@ TEST_CASE("rigid reprojection: identity pose gives the pixel grid, translation g
 }
 
 TEST_CASE("rigid reprojection: fast versus reference on random shapes, thread determinism, gradients") {
-  for (auto [N, H, W] : {std::tuple{2, 7, 9}, std::tuple{1, 1, 17}, std::tuple{3, 13, 33}}) {
+  for (const cases::PixelGridCase& c : cases::kPixelGridCases) {
+    const int N = c.N, H = c.H, W = c.W;
     auto Kd = intrinsics(N, H, W, 15 + H);
     auto Pd = poses(N, 16 + W);
     auto dd = uniform(N * H * W, 17, 1, 20);
@@ -358,7 +360,8 @@ TEST_CASE("stereo coordinates: shift −fb/d·(W−1)/W, guard for d ≤ 0, grad
   CHECK(g[6] == 0.0f);
   CHECK(g[0] == doctest::Approx(2.0 * 8 / 9 / 16).epsilon(1e-6));
 
-  for (auto [NN, HH, WW] : {std::tuple{2, 7, 9}, std::tuple{1, 5, 1}}) {
+  for (const cases::PixelGridCase& c : cases::kPixelGridCases) {
+    const int NN = c.N, HH = c.H, WW = c.W;
     auto df = to_float(uniform(NN * HH * WW, 24, 0.5, 30));
     auto fbf = to_float(uniform(NN, 25, 100, 400));
     std::vector<float> a(NN * HH * WW * 2), b(a.size());

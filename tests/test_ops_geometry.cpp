@@ -10,7 +10,7 @@
 
 #include "engine/gradcheck.h"
 #include "engine/ops_geometry.h"
-#include "tests/cases/grid_sample_cases.h"
+#include "tests/cases/geometry_cases.h"
 
 using namespace mondi;
 

@@ -1,6 +1,11 @@
 #pragma once
-// The one case list of bilinear sampling (kernels/grid_sample.h): an N×H×W×C source sampled at Ho×Wo
-// points per image. Every consumer reads it from here:
+// The case lists of the geometry kernels. Every consumer reads them from here.
+//
+// Pixel grids N×H×W of the per-pixel geometry kernels (kernels/reproject.h, kernels/backproject.h): the
+// fast rigid reprojection, stereo coordinates and backprojection against their references, 1 against 2
+// threads, and their float64 gradient checks, all in tests/test_geometry_kernels.cpp.
+//
+// Bilinear sampling (kernels/grid_sample.h), an N×H×W×C source sampled at Ho×Wo points per image:
 //   kKernelTest  tests/test_geometry_kernels.cpp: fast forward and both gradients against the reference,
 //                1 against 2 threads (random coordinates; the tall images take the bucketed
 //                image-gradient path);
@@ -17,6 +22,14 @@ enum GridSampleUse : unsigned { kGridKernelTest = 1, kGridGradCheck = 2, kGridBe
 struct GridSampleCase {
   int N, H, W, C, Ho, Wo;
   unsigned uses;
+};
+
+struct PixelGridCase {
+  int N, H, W;
+};
+
+inline constexpr PixelGridCase kPixelGridCases[] = {
+    {2, 7, 9}, {1, 1, 17}, {3, 13, 33}, {1, 5, 1}, {3, 1, 1}, {3, 13, 31},
 };
 
 inline constexpr GridSampleCase kGridSampleCases[] = {
