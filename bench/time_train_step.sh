@@ -5,12 +5,14 @@
 # are listed twice (and nearest a third time) to make seven, which costs the same as seven distinct ones.
 # Prints the time of every step (the first one includes touching fresh memory) and the peak RSS.
 #
-# Usage: bench/time_train_step.sh [--batch N] [--steps N] [--ranks N] [--build DIR] [--work DIR]
+# Usage: bench/time_train_step.sh [--batch N] [--steps N] [--ranks N] [--build DIR] [--work DIR] [--perf]
 #   defaults: --batch 1 --steps 4 --ranks 1 --build build --work /tmp/mondi_step_bench (data is reused)
 #   --ranks N runs `mpirun -np N` (OMP_NUM_THREADS threads each; peak RSS is then the largest rank's).
+#   --perf attaches `perf record -g` once step 1 is logged and prints steps 2..N by op class
+#   (bench/profile_step.py; build with -fno-omit-frame-pointer for whole call chains).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BATCH=1; STEPS=4; RANKS=1; BUILD=build; WORK=/tmp/mondi_step_bench
+BATCH=1; STEPS=4; RANKS=1; BUILD=build; WORK=/tmp/mondi_step_bench; PERF=0
 while (($#)); do
   case "$1" in
     --batch) BATCH="$2"; shift ;;
@@ -18,7 +20,8 @@ while (($#)); do
     --ranks) RANKS="$2"; shift ;;
     --build) BUILD="$2"; shift ;;
     --work) WORK="$2"; shift ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    --perf) PERF=1 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     *) echo "time_train_step.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -45,11 +48,30 @@ if ((RANKS > 1)); then
   LAUNCH=(mpirun --allow-run-as-root --oversubscribe -np "$RANKS" -x OMP_NUM_THREADS)
 fi
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
-/usr/bin/time -f "%e s wall, %U s user, %S s sys, peak RSS %M KiB" -o "$WORK/time_b$BATCH.txt" \
-  "${LAUNCH[@]}" $MONDI train --train_image0_path ${TR}_image_1500.txt --train_sparse_depth0_path ${TR}_sparse_depth_1500.txt \
-  --train_intrinsics0_path ${TR}_intrinsics_1500.txt --train_teacher_output0_paths "${T[@]}" \
-  --n_batch $BATCH --n_height 448 --n_width 576 --epoch_pose_for_ensemble 1 --max_steps $STEPS \
-  --n_checkpoint 0 --n_summary 0 --quiet --checkpoint_path "$RUN"
+TRAIN=($MONDI train --train_image0_path ${TR}_image_1500.txt --train_sparse_depth0_path ${TR}_sparse_depth_1500.txt
+  --train_intrinsics0_path ${TR}_intrinsics_1500.txt --train_teacher_output0_paths "${T[@]}"
+  --n_batch $BATCH --n_height 448 --n_width 576 --epoch_pose_for_ensemble 1 --max_steps $STEPS
+  --n_checkpoint 0 --n_summary 0 --quiet --checkpoint_path "$RUN")
+if ((PERF)); then
+  ((RANKS == 1 && STEPS >= 2)) || { echo "time_train_step.sh: --perf needs one rank and --steps >= 2" >&2; exit 2; }
+  FREQ=199
+  /usr/bin/time -f "%e s wall, %U s user, %S s sys, peak RSS %M KiB" -o "$WORK/time_b$BATCH.txt" "${TRAIN[@]}" &
+  PID=$!
+  until [[ -f $RUN/train_log.csv && $(wc -l < "$RUN/train_log.csv") -ge 2 ]]; do
+    kill -0 $PID 2>/dev/null || break
+    sleep 0.2
+  done
+  MPID=$(pgrep -P $PID -x mondi || echo $PID)
+  perf record -q -F $FREQ -g -p "$MPID" -o "$WORK/perf_b$BATCH.data" 2>/dev/null || true
+  wait $PID
+else
+  /usr/bin/time -f "%e s wall, %U s user, %S s sys, peak RSS %M KiB" -o "$WORK/time_b$BATCH.txt" \
+    "${LAUNCH[@]}" "${TRAIN[@]}"
+fi
 echo "batch $BATCH at 448x576, 7 teachers, student + PoseNet ($(nproc) cores, $RANKS rank(s) x OMP_NUM_THREADS=$OMP_NUM_THREADS)"
 awk -F, 'NR > 1 { printf "step %d: %.2f s\n", $1, $13 }' "$RUN/train_log.csv"
 cat "$WORK/time_b$BATCH.txt"
+if ((PERF)); then
+  echo "profile of steps 2..$STEPS by op class:"
+  perf script -i "$WORK/perf_b$BATCH.data" 2>/dev/null | bench/profile_step.py --frequency $FREQ --steps $((STEPS - 1))
+fi
