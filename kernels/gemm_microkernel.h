@@ -61,8 +61,10 @@ inline vfloat activate(const Epilogue& e, vfloat r) {
 }
 
 // c[m][n] = φ((accumulate ? c[m][n] : 0) + acc[m][n]).
+// Always inlined: the accumulators must stay in registers, which they cannot when their array is passed
+// to a function that is not inlined.
 template <int MR, int NV>
-inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int ncols, bool accumulate,
+[[gnu::always_inline]] inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int ncols, bool accumulate,
                        const Epilogue& ep) {
   constexpr int NR = NV * L;
   if (ncols == NR) {
@@ -87,8 +89,11 @@ inline void store_tile(vfloat (&acc)[MR][NV], float* const* c, int mrows, int nc
 }
 
 // A through row pointers: a[s·MR + m] points at len[s] floats of row m in segment s.
+// The micro-kernels are never inlined into their callers: each keeps its own register allocation, so a
+// kernel's speed cannot depend on how much surrounding code a caller has (measured: inlined into the
+// convolution's backward-weights loop, the accumulators were spilled and the pass ran at half speed).
 template <int MR, int NV>
-void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, float* const* c, int mrows,
+[[gnu::noinline]] void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, float* const* c, int mrows,
               int ncols, bool accumulate, const Epilogue& ep) {
   constexpr int NR = NV * L;
   vfloat acc[MR][NV];
@@ -121,7 +126,7 @@ void ukr_rows(int nseg, const int* len, const float* const* a, const float* b, f
 // brow(k): a packed panel [K][NR] (ukr_packed, aligned loads), or one pointer per step read in place
 // (ukr_packed_bptr, unaligned loads; the patch rows of a convolution's input).
 template <int MR, int NV, bool Aligned, class BRow>
-inline void ukr_packed_a(int K, const float* a, int astride, BRow brow, float* const* c, int mrows, int ncols,
+[[gnu::always_inline]] inline void ukr_packed_a(int K, const float* a, int astride, BRow brow, float* const* c, int mrows, int ncols,
                          bool accumulate, const Epilogue& ep) {
   vfloat acc[MR][NV];
 #pragma GCC unroll 16
@@ -145,14 +150,14 @@ inline void ukr_packed_a(int K, const float* a, int astride, BRow brow, float* c
 }
 
 template <int MR, int NV>
-void ukr_packed(int K, const float* a, int astride, const float* b, float* const* c, int mrows, int ncols,
+[[gnu::noinline]] void ukr_packed(int K, const float* a, int astride, const float* b, float* const* c, int mrows, int ncols,
                 bool accumulate, const Epilogue& ep) {
   ukr_packed_a<MR, NV, true>(K, a, astride, [b](int k) { return b + long(k) * NV * L; }, c, mrows, ncols, accumulate,
                              ep);
 }
 
 template <int MR, int NV>
-void ukr_packed_bptr(int K, const float* a, int astride, const float* const* b, float* const* c, int mrows,
+[[gnu::noinline]] void ukr_packed_bptr(int K, const float* a, int astride, const float* const* b, float* const* c, int mrows,
                      int ncols, bool accumulate) {
   ukr_packed_a<MR, NV, false>(K, a, astride, [b](int k) { return b[k]; }, c, mrows, ncols, accumulate, Epilogue{});
 }
