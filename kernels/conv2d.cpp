@@ -413,6 +413,24 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
   }
 }
 
+// part_ch[(m0 + m)·ld + n] (+)= Σ_k A[k][m]·B_p[k][n] for rows m < mrows of the packed A (stride
+// pl.astride) against every packed B panel p of one pixel block, tile by tile (the transposed and normal
+// products share it).
+void multiply_panels(const WgradPlan& pl, int kc, const float* ap, const float* bp, int m0, int mrows, long ld,
+                     float* part_ch, bool acc) {
+  const float* bb = bp;
+  for (const Panel& pn : pl.panels) {
+    const int mr = pn.mr();
+    for (int t = 0; t < mrows; t += mr) {
+      const int tr = std::min(mr, mrows - t);
+      float* c[kMaxMR];
+      for (int m = 0; m < tr; ++m) c[m] = part_ch + long(m0 + t + m) * ld + pn.n0;
+      run_packed(pn, kc, ap + t, pl.astride, bb, c, tr, acc);
+    }
+    bb += long(kKBlock) * pn.nr();
+  }
+}
+
 // Transposed (few output channels): partᵀ[co][(ky,kx,ci)] of chunk ch, group gi, with Xᵀ packed so the
 // wide dimension (ky,kx,ci) fills the vector registers.
 void wgrad_transposed(const WgradPlan& pl, const float* x, const float* dy, int gi, long ch, float* part) {
@@ -430,17 +448,7 @@ void wgrad_transposed(const WgradPlan& pl, const float* x, const float* dy, int 
       b += long(kKBlock) * pn.nr();
     }
     pack_dy(g, dy, gi, k0, kc, 0, pl.cog, ap, pl.astride);
-    const float* bb = bp;
-    for (const Panel& pn : pl.panels) {
-      const int mr = pn.mr();
-      for (int t = 0; t < pl.cog; t += mr) {
-        const int tr = std::min(mr, pl.cog - t);
-        float* c[kMaxMR];
-        for (int m = 0; m < tr; ++m) c[m] = part + ch * pl.wg + long(t + m) * pl.Mw + pn.n0;
-        run_packed(pn, kc, ap + t, pl.astride, bb, c, tr, acc);
-      }
-      bb += long(kKBlock) * pn.nr();
-    }
+    multiply_panels(pl, kc, ap, bp, 0, pl.cog, pl.Mw, part + ch * pl.wg, acc);
   }
 }
 
@@ -463,17 +471,7 @@ void wgrad_normal(const WgradPlan& pl, const float* x, const float* dy, int gi, 
     for (int mb = mb0; mb < mb1; ++mb) {
       const int m0 = mb * kPackRows, mrows = std::min(kPackRows, pl.Mw - m0);
       pk.pack(m0, mrows, ap, pl.astride);
-      const float* bb = bp;
-      for (const Panel& pn : pl.panels) {
-        const int mr = pn.mr();
-        for (int t = 0; t < mrows; t += mr) {
-          const int tr = std::min(mr, mrows - t);
-          float* c[kMaxMR];
-          for (int m = 0; m < tr; ++m) c[m] = part + ch * pl.wg + long(m0 + t + m) * pl.cog + pn.n0;
-          run_packed(pn, kc, ap + t, pl.astride, bb, c, tr, acc);
-        }
-        bb += long(kKBlock) * pn.nr();
-      }
+      multiply_panels(pl, kc, ap, bp, m0, mrows, pl.cog, part + ch * pl.wg, acc);
     }
   }
 }

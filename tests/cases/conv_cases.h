@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/cases/case_table.h"
+
 #include "kernels/conv2d.h"
 
 namespace mondi::cases {
@@ -97,12 +99,6 @@ inline kernels::ConvGeom geom_of(const ConvCase& c) {
   return g;
 }
 
-// The cases with use `use`, in list order.
-inline std::vector<ConvCase> conv_cases(ConvUse use) {
-  std::vector<ConvCase> v;
-  for (const ConvCase& c : kConvCases)
-    if (c.uses & use) v.push_back(c);
-  return v;
-}
+inline std::vector<ConvCase> conv_cases(ConvUse use) { return rows_with(kConvCases, use); }
 
 }  // namespace mondi::cases

@@ -10,6 +10,8 @@
 // The micro-kernels themselves are tested tile by tile in tests/test_gemm_microkernel.cpp.
 #include <vector>
 
+#include "tests/cases/case_table.h"
+
 namespace mondi::cases {
 
 enum GemmUse : unsigned { kGemmTest = 1, kGemmExact = 2, kGemmThreads = 4, kGemmBench = 8 };
@@ -28,11 +30,6 @@ inline constexpr GemmCase kGemmCases[] = {
     {8064, 256, 2304, kGemmBench}, {32256, 64, 576, kGemmBench},
 };
 
-inline std::vector<GemmCase> gemm_cases(GemmUse use) {
-  std::vector<GemmCase> v;
-  for (const GemmCase& c : kGemmCases)
-    if (c.uses & use) v.push_back(c);
-  return v;
-}
+inline std::vector<GemmCase> gemm_cases(GemmUse use) { return rows_with(kGemmCases, use); }
 
 }  // namespace mondi::cases

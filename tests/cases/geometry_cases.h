@@ -15,6 +15,8 @@
 //                stereo) use the same N×H×W.
 #include <vector>
 
+#include "tests/cases/case_table.h"
+
 namespace mondi::cases {
 
 enum GridSampleUse : unsigned { kGridKernelTest = 1, kGridGradCheck = 2, kGridBench = 4 };
@@ -53,11 +55,6 @@ inline constexpr GridSampleCase kGridSampleCases[] = {
     {8, 448, 576, 3, 448, 576, kGridBench},
 };
 
-inline std::vector<GridSampleCase> grid_sample_cases(GridSampleUse use) {
-  std::vector<GridSampleCase> v;
-  for (const GridSampleCase& c : kGridSampleCases)
-    if (c.uses & use) v.push_back(c);
-  return v;
-}
+inline std::vector<GridSampleCase> grid_sample_cases(GridSampleUse use) { return rows_with(kGridSampleCases, use); }
 
 }  // namespace mondi::cases

@@ -11,6 +11,8 @@
 //   kBench        bench/bench_photometric.cpp (all its kernels).
 #include <vector>
 
+#include "tests/cases/case_table.h"
+
 namespace mondi::cases {
 
 enum PhotometricUse : unsigned { kSsimTest = 1, kSsimThreads = 2, kGradCheck = 4, kLossTest = 8, kPhotometricBench = 16 };
@@ -41,11 +43,6 @@ inline constexpr ImageCase kPhotometricCases[] = {
     {8, 448, 576, 3, kPhotometricBench},
 };
 
-inline std::vector<ImageCase> photometric_cases(PhotometricUse use) {
-  std::vector<ImageCase> v;
-  for (const ImageCase& c : kPhotometricCases)
-    if (c.uses & use) v.push_back(c);
-  return v;
-}
+inline std::vector<ImageCase> photometric_cases(PhotometricUse use) { return rows_with(kPhotometricCases, use); }
 
 }  // namespace mondi::cases

@@ -10,6 +10,8 @@
 //   kPoolBench     bench/bench_photometric.cpp, with the windows of kPoolBenchWindows.
 #include <vector>
 
+#include "tests/cases/case_table.h"
+
 namespace mondi::cases {
 
 enum PoolUse : unsigned { kPoolTest = 1, kPoolDepth = 2, kPoolThreads = 4, kPoolGradCheck = 8, kPoolBench = 16 };
@@ -33,11 +35,6 @@ inline constexpr int kPoolWindows[] = {1, 3, 5, 7, 9, 15, 17, 29, 31};
 inline constexpr int kPoolGradCheckWindows[] = {3, 5, 9, 11};
 inline constexpr int kPoolBenchWindows[] = {15, 29};
 
-inline std::vector<PoolCase> pool_cases(PoolUse use) {
-  std::vector<PoolCase> v;
-  for (const PoolCase& c : kPoolCases)
-    if (c.uses & use) v.push_back(c);
-  return v;
-}
+inline std::vector<PoolCase> pool_cases(PoolUse use) { return rows_with(kPoolCases, use); }
 
 }  // namespace mondi::cases
