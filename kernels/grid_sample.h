@@ -12,12 +12,16 @@
 //   dx += mult_x · Σ_c dout[c]·((I_ne − I_nw)·s + (I_se − I_sw)·n)
 //   dy += mult_y · Σ_c dout[c]·((I_sw − I_nw)·e + (I_se − I_ne)·w)
 //   valid = 1 where 0 ≤ x_raw ≤ W−1 and 0 ≤ y_raw ≤ H−1, else 0 (no gradient).
-// Non-finite coordinates count as outside (Zeros: 0; Border: clamped to 0 with zero gradient).
+// Non-finite coordinates count as outside: Zeros reads 0; Border clamps NaN and −∞ to 0 and +∞ to
+// size − 1, with zero gradient either way.
 //
 // Shapes: image [N][H][W][C], coords [N][Ho][Wo][2], out [N][Ho][Wo][C], valid [N][Ho][Wo][1].
 // Backward kernels ADD into dimage / dcoords (either may be null). The fast float kernels are bitwise
-// independent of the OpenMP thread count; the image-gradient scatter is made deterministic by
-// bucketing the samples by source row (see grid_sample.cpp). The *_ref templates are the plain loops
+// independent of the OpenMP thread count; the image-gradient scatter is made deterministic by giving
+// every work item a band of source rows that only it writes, visited in a fixed sample order (the span
+// method for ordinary warps, the bucketed method for wide ones: see grid_sample.cpp and
+// docs/derivations/grid-sample-backward.md). Its chunks are of SIMD width, so an AVX2 and an AVX-512
+// build may differ in the last bits of dimage; the thread count never changes them. The *_ref templates are the plain loops
 // the fast kernels are tested against, and what float64 tensors run on.
 #include <cstdint>
 
