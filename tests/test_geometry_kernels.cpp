@@ -123,7 +123,7 @@ TEST_CASE("backprojection: pinhole camera coordinates, fast equals reference, gr
         CHECK(x[2] == 1.0f);
       }
 
-  for (const cases::PixelGridCase& c : cases::kPixelGridCases) {
+  for (const cases::PixelGridCase& c : cases::pixel_grid_cases(cases::kPixelTest)) {
     const int Nn = c.N, Hh = c.H, Ww = c.W;
     auto Kd = intrinsics(Nn, Hh, Ww, 5);
     auto Kf = to_float(Kd);
@@ -258,7 +258,7 @@ TEST_CASE("rigid reprojection: identity pose gives the pixel grid, translation g
 }
 
 TEST_CASE("rigid reprojection: fast versus reference on random shapes, thread determinism, gradients") {
-  for (const cases::PixelGridCase& c : cases::kPixelGridCases) {
+  for (const cases::PixelGridCase& c : cases::pixel_grid_cases(cases::kPixelTest)) {
     const int N = c.N, H = c.H, W = c.W;
     auto Kd = intrinsics(N, H, W, 15 + H);
     auto Pd = poses(N, 16 + W);
@@ -360,7 +360,7 @@ TEST_CASE("stereo coordinates: shift −fb/d·(W−1)/W, guard for d ≤ 0, grad
   CHECK(g[6] == 0.0f);
   CHECK(g[0] == doctest::Approx(2.0 * 8 / 9 / 16).epsilon(1e-6));
 
-  for (const cases::PixelGridCase& c : cases::kPixelGridCases) {
+  for (const cases::PixelGridCase& c : cases::pixel_grid_cases(cases::kPixelTest)) {
     const int NN = c.N, HH = c.H, WW = c.W;
     auto df = to_float(uniform(NN * HH * WW, 24, 0.5, 30));
     auto fbf = to_float(uniform(NN, 25, 100, 400));

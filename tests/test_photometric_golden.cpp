@@ -11,6 +11,7 @@
 #include "engine/npy.h"
 #include "kernels/pool.h"
 #include "kernels/ssim.h"
+#include "tests/cases/pool_cases.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -59,11 +60,11 @@ TEST_CASE("ssim residual and both gradients match PyTorch") {
   CHECK(max_abs_diff(fy.data(), dy) < 1e-4 * gscale);
 }
 
-TEST_CASE("S2D min/max pools (windows 5, 15, 29) and their gradient routing match PyTorch exactly") {
+TEST_CASE("S2D min/max pools (kPoolGoldenWindows) and their gradient routing match PyTorch exactly") {
   Tensor z = fixture("pool_z", DType::F32), r = fixture("pool_r", DType::F32);
   const int N = int(z.dim(0)), H = int(z.dim(1)), W = int(z.dim(2)), C = int(z.dim(3));
   const int64_t E = z.numel();
-  for (int k : {5, 15, 29})
+  for (int k : cases::kPoolGoldenWindows)
     for (PoolKind kind : {PoolKind::MinNonZero, PoolKind::Max}) {
       const std::string name = std::string(kind == PoolKind::Max ? "pool_max" : "pool_min") + std::to_string(k);
       CAPTURE(name);

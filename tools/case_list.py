@@ -27,9 +27,50 @@ def conv_cases(use):
     return out
 
 
+def table(header, array, fields):
+    """Rows of `inline constexpr <Type> <array>[] = {...};` in tests/cases/<header> whose fields are
+    `fields` integers followed by a `uses` expression: a list of dicts (the fields and "uses", a set of
+    names), in file order. Several rows may share a line."""
+    with open(os.path.join(CASES_DIR, header)) as f:
+        text = f.read()
+    m = re.search(r"inline constexpr \w+ " + array + r"\[\] = \{(.*?)\n\};", text, re.S)
+    if not m:
+        raise SystemExit(f"{array} not found in {CASES_DIR}/{header}")
+    body = re.sub(r"//[^\n]*", "", m.group(1))
+    row = re.compile(r"\{\s*" + r",\s*".join([r"(-?\d+)"] * len(fields)) + r",\s*([\w |]+?)\s*\}")
+    out = []
+    for r in row.finditer(body):
+        case = {k: int(v) for k, v in zip(fields, r.groups()[:len(fields)])}
+        case["uses"] = {u.strip() for u in r.group(len(fields) + 1).split("|")}
+        out.append(case)
+    return out
+
+
+def rows(header, array, fields, use):
+    """The rows of table(header, array, fields) whose uses include `use`; at least one."""
+    out = [c for c in table(header, array, fields) if use in c["uses"]]
+    if not out:
+        raise SystemExit(f"no {use} rows in {array} of {CASES_DIR}/{header}")
+    return out
+
+
+def int_array(header, name):
+    """The values of `inline constexpr int <name>[] = {...};` in tests/cases/<header>."""
+    with open(os.path.join(CASES_DIR, header)) as f:
+        m = re.search(r"inline constexpr int " + name + r"\[\] = \{([^}]*)\};", f.read())
+    if not m:
+        raise SystemExit(f"{name} not found in {CASES_DIR}/{header}")
+    return [int(v) for v in m.group(1).split(",") if v.strip()]
+
+
 if __name__ == "__main__":
     for use in ("kKernelTest", "kGradCheck", "kGolden", "kBench"):
         cases = conv_cases(use)
         print(f"{use}: {len(cases)} cases")
         for c in cases:
             print("  ", c["name"] or "-", *(c[k] for k in CONV_FIELDS))
+    print("photometric golden:", rows("photometric_cases.h", "kPhotometricCases", ("N", "H", "W", "C"), "kPhotometricGolden"))
+    print("pool golden:", rows("pool_cases.h", "kPoolCases", ("N", "H", "W", "C"), "kPoolGolden"),
+          int_array("pool_cases.h", "kPoolGoldenWindows"))
+    print("grid golden:", rows("geometry_cases.h", "kGridSampleCases", ("N", "H", "W", "C", "Ho", "Wo"), "kGridGolden"))
+    print("pixel golden:", rows("geometry_cases.h", "kPixelGridCases", ("N", "H", "W"), "kPixelGolden"))

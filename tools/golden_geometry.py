@@ -4,7 +4,8 @@
 Writes tests/fixtures/geometry/*.npy (all arrays NHWC, float64):
   grid_<pad>_{image,coords,dout,out,dimage,dcoords}.npy  for pad in border, zeros
       torch.nn.functional.grid_sample(align_corners=True) on a 2x3x5x7 image at 2x4x6 pixel
-      coordinates, some outside the image and some exactly on its boundary; dcoords is the gradient
+      coordinates (the kGridGolden row of tests/cases/geometry_cases.h; the reprojection below uses its
+      kPixelGolden grid), some outside the image and some exactly on its boundary; dcoords is the gradient
       w.r.t. pixel coordinates (torch's grid gradient times 2/(size-1)).
   reproj_{depth,K,pose6,dcoords,coords,ddepth,dpose6}.npy
       the reference's backproject -> K~ T -> divide by (z + 1e-7) with T from the axis-angle pose
@@ -18,6 +19,8 @@ import sys
 
 import numpy as np
 import torch
+
+from case_list import rows
 
 torch.set_default_dtype(torch.float64)
 OUT = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "tests", "fixtures", "geometry")
@@ -52,7 +55,9 @@ def away_from_grid_lines(x):
 
 # ---------------------------------------------------------------------------------------------
 # grid sample
-N, C, H, W, Ho, Wo = 2, 3, 5, 7, 4, 6
+# Shapes from tests/cases/geometry_cases.h (the kGridGolden and kPixelGolden rows).
+(_G,) = rows("geometry_cases.h", "kGridSampleCases", ("N", "H", "W", "C", "Ho", "Wo"), "kGridGolden")
+N, C, H, W, Ho, Wo = _G["N"], _G["C"], _G["H"], _G["W"], _G["Ho"], _G["Wo"]
 image = rand(N, C, H, W, lo=-1, hi=1)
 xy = torch.stack([rand(N, Ho, Wo, lo=-2.0, hi=W + 1.0), rand(N, Ho, Wo, lo=-2.0, hi=H + 1.0)], dim=-1)
 xy = away_from_grid_lines(xy)
@@ -113,7 +118,8 @@ def reproject(depth, K, T):
     return pix.reshape(n, 2, h, w).permute(0, 2, 3, 1)  # [N,H,W,2] pixel units
 
 
-N, H, W = 2, 6, 8
+(_P,) = rows("geometry_cases.h", "kPixelGridCases", ("N", "H", "W"), "kPixelGolden")
+N, H, W = _P["N"], _P["H"], _P["W"]
 depth = rand(N, 1, H, W, lo=1.0, hi=6.0)
 K = torch.zeros(N, 3, 3)
 K[:, 0, 0] = torch.tensor([7.0, 7.5])

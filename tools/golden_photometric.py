@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """PyTorch oracle for the photometric kernels (docs/reference-behaviour.md §Photometric) and the S2D pooling semantics (§S2D).
 
-Writes small NHWC .npy fixtures into tests/fixtures/photometric/ (run from the repository root):
+Writes small NHWC .npy fixtures into tests/fixtures/photometric/ (run from the repository root), at the
+shapes and windows of the kPhotometricGolden / kPoolGolden rows of tests/cases/:
   ssim_x, ssim_y       [2,9,11,3] float64 images in [0,1]
   ssim_s               [2,9,11,1] structural residual Σ_ch clamp((1 − SSIM)/2, 0, 1)
   ssim_r               [2,9,11,1] random projection; ssim_dx, ssim_dy = ∂(Σ r·s)/∂x, ∂/∂y
@@ -16,7 +17,13 @@ import os
 import numpy as np
 import torch
 
+from case_list import int_array, rows
+
 OUT = os.path.join("tests", "fixtures", "photometric")
+# Shapes and windows from the case lists (tests/cases/photometric_cases.h, pool_cases.h).
+(SSIM,) = rows("photometric_cases.h", "kPhotometricCases", ("N", "H", "W", "C"), "kPhotometricGolden")
+(POOL,) = rows("pool_cases.h", "kPoolCases", ("N", "H", "W", "C"), "kPoolGolden")
+POOL_WINDOWS = int_array("pool_cases.h", "kPoolGoldenWindows")
 
 
 def nhwc(t):
@@ -56,8 +63,9 @@ def main():
         np.save(os.path.join(OUT, name + ".npy"), a)
 
     # SSIM: x, y correlated so the scores spread over (0, 1).
-    x = torch.rand(2, 3, 9, 11, generator=g, dtype=torch.float64)
-    y = (0.6 * x + 0.4 * torch.rand(2, 3, 9, 11, generator=g, dtype=torch.float64)).clamp(0, 1)
+    shape = (SSIM["N"], SSIM["C"], SSIM["H"], SSIM["W"])
+    x = torch.rand(*shape, generator=g, dtype=torch.float64)
+    y = (0.6 * x + 0.4 * torch.rand(*shape, generator=g, dtype=torch.float64)).clamp(0, 1)
     x.requires_grad_(True)
     y.requires_grad_(True)
     s = structural_residual(x, y)
@@ -67,13 +75,14 @@ def main():
         save(name, nhwc(t))
 
     # Pools on a sparse, quantised depth map.
-    keep = torch.rand(1, 1, 40, 45, generator=g) < 0.12
-    depth = torch.round(torch.rand(1, 1, 40, 45, generator=g) * 15 + 1) * 0.5
+    pshape = (POOL["N"], POOL["C"], POOL["H"], POOL["W"])
+    keep = torch.rand(*pshape, generator=g) < 0.12
+    depth = torch.round(torch.rand(*pshape, generator=g) * 15 + 1) * 0.5
     z = torch.where(keep, depth, torch.zeros_like(depth)).float()
     save("pool_z", nhwc(z))
-    r = (torch.rand(1, 1, 40, 45, generator=g) * 2 - 1).float()
+    r = (torch.rand(*pshape, generator=g) * 2 - 1).float()
     save("pool_r", nhwc(r))
-    for k in (5, 15, 29):
+    for k in POOL_WINDOWS:
         for kind, fn in (("min", min_pool), ("max", max_pool)):
             zz = z.clone().requires_grad_(True)
             p = fn(zz, k)

@@ -8,6 +8,8 @@
 //                 the ssim_residual op (tests/test_ops_photometric.cpp);
 //   kLossTest     colour L1, smoothness and sparse L1: fast against reference, 1 against 2 threads, and
 //                 their float64 gradient checks (test_photometric_kernels.cpp);
+//   kPhotometricGolden  tools/golden_photometric.py writes the PyTorch SSIM fixture at this shape
+//                 (tests/test_photometric_golden.cpp reads it);
 //   kBench        bench/bench_photometric.cpp (all its kernels).
 #include <vector>
 
@@ -15,7 +17,14 @@
 
 namespace mondi::cases {
 
-enum PhotometricUse : unsigned { kSsimTest = 1, kSsimThreads = 2, kGradCheck = 4, kLossTest = 8, kPhotometricBench = 16 };
+enum PhotometricUse : unsigned {
+  kSsimTest = 1,
+  kSsimThreads = 2,
+  kGradCheck = 4,
+  kLossTest = 8,
+  kPhotometricBench = 16,
+  kPhotometricGolden = 32,
+};
 
 struct ImageCase {
   int N, H, W, C;
@@ -39,6 +48,7 @@ inline constexpr ImageCase kPhotometricCases[] = {
     {1, 2, 3, 3, kGradCheck},
     {2, 5, 7, 3, kGradCheck},
     {1, 4, 3, 5, kGradCheck},
+    {2, 9, 11, 3, kPhotometricGolden},
     // the student's training crop, batch 8
     {8, 448, 576, 3, kPhotometricBench},
 };

@@ -7,6 +7,8 @@
 //   kPoolThreads   1 against 2 threads;
 //   kPoolGradCheck float64 central differences of the reference (test_pool_kernels.cpp) and of the pool
 //                  ops (tests/test_ops_photometric.cpp) on tie-free data;
+//   kPoolGolden    tools/golden_photometric.py writes the PyTorch pool fixtures at this shape and the
+//                  windows of kPoolGoldenWindows (tests/test_photometric_golden.cpp reads them);
 //   kPoolBench     bench/bench_photometric.cpp, with the windows of kPoolBenchWindows.
 #include <vector>
 
@@ -14,7 +16,14 @@
 
 namespace mondi::cases {
 
-enum PoolUse : unsigned { kPoolTest = 1, kPoolDepth = 2, kPoolThreads = 4, kPoolGradCheck = 8, kPoolBench = 16 };
+enum PoolUse : unsigned {
+  kPoolTest = 1,
+  kPoolDepth = 2,
+  kPoolThreads = 4,
+  kPoolGradCheck = 8,
+  kPoolBench = 16,
+  kPoolGolden = 32,
+};
 
 struct PoolCase {
   int N, H, W, C;
@@ -25,15 +34,17 @@ inline constexpr PoolCase kPoolCases[] = {
     {1, 7, 9, 1, kPoolTest},   {2, 5, 3, 3, kPoolTest},     {1, 1, 1, 1, kPoolTest},  {2, 41, 37, 1, kPoolTest},
     {1, 70, 19, 2, kPoolTest}, {1, 33, 64, 1, kPoolTest},   {1, 40, 1, 1, kPoolTest}, {1, 1, 40, 3, kPoolTest},
     {2, 48, 53, 1, kPoolDepth}, {3, 75, 41, 2, kPoolThreads}, {2, 6, 7, 2, kPoolGradCheck}, {2, 7, 9, 2, kPoolGradCheck},
+    {1, 40, 45, 1, kPoolGolden},
     // sparse depth at the student's training crop, batch 8
     {8, 448, 576, 1, kPoolBench},
 };
 
-// Windows (odd, in pixels): those of the kernel tests, of the gradient checks, and the two the benchmark
-// times (the smallest and the largest S2D pool of the VOID student).
+// Windows (odd, in pixels): those of the kernel tests, of the gradient checks, the two the benchmark
+// times (the smallest and the largest S2D pool of the VOID student), and those of the golden fixtures.
 inline constexpr int kPoolWindows[] = {1, 3, 5, 7, 9, 15, 17, 29, 31};
 inline constexpr int kPoolGradCheckWindows[] = {3, 5, 9, 11};
 inline constexpr int kPoolBenchWindows[] = {15, 29};
+inline constexpr int kPoolGoldenWindows[] = {5, 15, 29};
 
 inline std::vector<PoolCase> pool_cases(PoolUse use) { return rows_with(kPoolCases, use); }
 
