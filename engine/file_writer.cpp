@@ -2,16 +2,19 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
+#include <thread>
 
 namespace mondi {
 namespace fs = std::filesystem;
@@ -92,32 +95,69 @@ void write_file_atomic(const std::string& path, std::string_view bytes, WriteOpt
                           std::to_string(counter++);
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) throw write_error(path, "cannot create temporary file " + tmp, errno);
+  // The temporary is flock()ed for as long as it exists: `held` shares the lock and stays open until
+  // the rename, so remove_stale_temps() can tell a live writer from a dead one whatever its pid.
+  // (Where the file system has no flock, the pid alone decides.)
+  ::flock(fd, LOCK_EX);  // waits only while remove_stale_temps() probes this file (microseconds)
+  const int held = ::dup(fd);
+  auto abandon = [&] {
+    ::unlink(tmp.c_str());
+    if (held >= 0) ::close(held);
+  };
   try {
     write_all(fd, bytes.data(), bytes.size(), path, opt.durable && kill_now_for_test());
     if (opt.durable && ::fsync(fd) != 0) throw write_error(path, "fsync failed", errno);
   } catch (...) {
     ::close(fd);
-    ::unlink(tmp.c_str());
+    abandon();
     throw;
   }
   if (::close(fd) != 0) {
     const int e = errno;
-    ::unlink(tmp.c_str());
+    abandon();
     throw write_error(path, "close failed", e);
   }
   // The target may have changed kind while we wrote; check again right before the rename.
   try {
     check_output_target(path);
   } catch (...) {
-    ::unlink(tmp.c_str());
+    abandon();
     throw;
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const int e = errno;
-    ::unlink(tmp.c_str());
+    abandon();
     throw write_error(path, "cannot rename the temporary file over the target", e);
   }
+  if (held >= 0) ::close(held);
 }
+
+namespace {
+
+bool process_gone(long pid) { return ::kill(pid_t(pid), 0) != 0 && errno == ESRCH; }
+
+// True when the temporary `path` of process `pid` belongs to a writer that is gone. A live writer holds
+// its temporary's flock from a moment after creating it until the rename; a dead one holds nothing. The
+// pid alone is not enough: pids are reused (a thread of any process can have it). A lock found free
+// while the pid is in use is tried again a little later, past a writer's create-then-lock window.
+bool writer_gone(const fs::path& path, long pid) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
+  if (fd < 0) return false;
+  bool gone = true;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      gone = errno == EWOULDBLOCK ? false : process_gone(pid);  // held, or no flock here: the pid decides
+      break;
+    }
+    ::flock(fd, LOCK_UN);
+    if (process_gone(pid)) break;
+    if (attempt == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::close(fd);
+  return gone;
+}
+
+}  // namespace
 
 int remove_stale_temps(const std::string& dir) {
   std::error_code ec;
@@ -135,8 +175,7 @@ int remove_stale_temps(const std::string& dir) {
     char* e = nullptr;
     const long pid = std::strtol(p, &e, 10);
     if (e == p || *e != '-' || pid <= 0) continue;
-    if (pid == long(::getpid())) continue;
-    if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
+    if (!writer_gone(it->path(), pid)) continue;
     if (fs::remove(it->path(), ec)) ++removed;
   }
   return removed;

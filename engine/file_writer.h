@@ -6,7 +6,9 @@
 //     the target is an error and is left alone;
 //   - on any failure the temporary is removed and the target is untouched;
 //   - temporaries left by a process that died (kill -9, power loss) are removed by
-//     remove_stale_temps() when a command starts writing into that folder again.
+//     remove_stale_temps() when a command starts writing into that folder again. A writer holds an
+//     flock on its temporary until the rename, so a dead writer is recognised even when its pid has
+//     been reused by another process (the pid decides only where the file system has no flock).
 // Logs that grow during a run (CSV) are appended through LogFile, whose every write is checked.
 #include <cstdint>
 #include <string>

@@ -4,7 +4,9 @@
 // atomic and never replace a non-regular file; a non-finite step never reaches the weights.
 #include <doctest/doctest.h>
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -108,6 +110,48 @@ void check_same_end(const fs::path& out) {
 }
 
 }  // namespace
+
+// The temporaries of a write that died are recognised by their free flock, not by their pid: pids are
+// reused (pid_max is 32768 on many machines), so a dead writer's pid may belong to a live process.
+TEST_CASE("remove_stale_temps: a dead writer's temporary goes even when its pid is reused; a live one stays") {
+  const fs::path d = work() / "stale_temps";
+  fs::create_directories(d);
+  char host[256] = {};
+  REQUIRE(::gethostname(host, sizeof host - 1) == 0);
+  std::string h = host;  // as the writer names it
+  for (char& c : h)
+    if (c == '-' || c == '/') c = '_';
+  auto temp = [&](const std::string& target, long pid) {
+    const fs::path p = d / (target + ".mondi-tmp-" + h + "-" + std::to_string(pid) + "-0");
+    spit(p, "partial");
+    return p;
+  };
+  // A child that exits: its pid is dead.
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  REQUIRE(child > 0);
+  ::waitpid(child, nullptr, 0);
+  const fs::path dead = temp("a.mondi", long(child));
+  // pid 1 and this process are alive, but nothing holds these temporaries' locks: a reused pid.
+  const fs::path reused = temp("b.mondi", 1);
+  const fs::path own = temp("c.mondi", long(::getpid()));
+  // A live writer: its temporary's lock is held.
+  const fs::path live = temp("d.mondi", 1);
+  const int fd = ::open(live.c_str(), O_RDONLY);
+  REQUIRE(fd >= 0);
+  REQUIRE(::flock(fd, LOCK_EX) == 0);
+  CHECK(remove_stale_temps(d.string()) == 3);
+  CHECK(!fs::exists(dead));
+  CHECK(!fs::exists(reused));
+  CHECK(!fs::exists(own));
+  CHECK(fs::exists(live));
+  ::close(fd);
+  CHECK(remove_stale_temps(d.string()) == 1);
+  CHECK(!fs::exists(live));
+  // A completed write leaves no temporary behind.
+  write_file_atomic((d / "e.txt").string(), "done");
+  CHECK(temps_in(d) == 0);
+}
 
 TEST_CASE("kill -9 inside checkpoint writes, then --resume: bit-identical end state, no temporaries") {
   reference_checkpoint();
@@ -333,24 +377,6 @@ TEST_CASE("outputs: atomic, never over a non-regular file, existing files kept w
     CHECK(log_err.find("log.csv: write failed") != std::string::npos);
     CHECK(slurp(d / "target.bin") == "old content");
     CHECK(temps_in(d) == 0);
-  }
-  SUBCASE("temporaries of dead processes are removed, those of live ones kept") {
-    const pid_t child = ::fork();
-    if (child == 0) ::_exit(0);
-    ::waitpid(child, nullptr, 0);
-    char host[256] = {};
-    ::gethostname(host, sizeof host - 1);
-    std::string h = host;
-    for (char& c : h)
-      if (c == '-' || c == '/') c = '_';
-    const fs::path dead = d / ("x.png.mondi-tmp-" + h + "-" + std::to_string(child) + "-0");
-    const fs::path live = d / ("x.png.mondi-tmp-" + h + "-" + std::to_string(::getppid()) + "-0");
-    spit(dead, "half");
-    spit(live, "half");
-    CHECK(remove_stale_temps(d.string()) == 1);
-    CHECK(!fs::exists(dead));
-    CHECK(fs::exists(live));
-    fs::remove(live);
   }
 }
 
