@@ -30,11 +30,7 @@ using namespace mondi::kernels;
 namespace {
 
 // The kGridBench case of tests/cases/geometry_cases.h (warping an image onto its own grid).
-constexpr cases::GridSampleCase kCase = [] {
-  for (const cases::GridSampleCase& c : cases::kGridSampleCases)
-    if (c.uses & cases::kGridBench) return c;
-  return cases::GridSampleCase{};
-}();
+constexpr cases::GridSampleCase kCase = cases::first_with(cases::kGridSampleCases, cases::kGridBench);
 static_assert(kCase.N > 0 && kCase.Ho == kCase.H && kCase.Wo == kCase.W, "one same-size bench case");
 constexpr int N = kCase.N, H = kCase.H, W = kCase.W, C = kCase.C;
 constexpr int64_t P = int64_t(N) * H * W;

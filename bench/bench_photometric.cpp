@@ -30,11 +30,7 @@ using namespace mondi::kernels;
 namespace {
 
 // The kPhotometricBench case of tests/cases/photometric_cases.h.
-constexpr cases::ImageCase kCase = [] {
-  for (const cases::ImageCase& c : cases::kPhotometricCases)
-    if (c.uses & cases::kPhotometricBench) return c;
-  return cases::ImageCase{};
-}();
+constexpr cases::ImageCase kCase = cases::first_with(cases::kPhotometricCases, cases::kPhotometricBench);
 static_assert(kCase.N > 0, "one bench case");
 constexpr int N = kCase.N, H = kCase.H, W = kCase.W, C = kCase.C;
 constexpr int64_t P = int64_t(N) * H * W, E = P * C;

@@ -355,6 +355,15 @@ struct WgradPlan {
   }
   long chunk_begin(long ch) const { return ch * CH; }
   long chunk_end(long ch) const { return std::min(P, (ch + 1) * CH); }
+  // body(k0, kc, acc) for the blocks [k0, k0 + kc) of at most kKBlock pixels of chunk ch, with pk set
+  // to each block's pixels; acc is false for the first block, which starts the chunk's partial sum.
+  template <class Body> void for_each_block(long ch, PatchPacker& pk, Body body) const {
+    for (long k0 = chunk_begin(ch); k0 < chunk_end(ch); k0 += kKBlock) {
+      const int kc = int(std::min<long>(kKBlock, chunk_end(ch) - k0));
+      pk.set_pixels(k0, kc);
+      body(k0, kc, k0 != chunk_begin(ch));
+    }
+  }
 };
 
 // In place (groups = 1): partᵀ[co][(ky,kx,ci)] of chunk ch over column panels [p0, p1). Every panel row
@@ -369,10 +378,7 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
   const float* x_end = x + g.x_size();
   const float* zero_row = zeros(size_t(kMaxNV) * L);
   PatchPacker pk{g, x, 0, cig, {}, {}, {}, {}};
-  for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
-    const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
-    const bool acc = k0 != pl.chunk_begin(ch);
-    pk.set_pixels(k0, kc);
+  pl.for_each_block(ch, pk, [&](long k0, int kc, bool acc) {
     pack_dy(g, dy, 0, k0, kc, 0, cog, ap, pl.astride);
     float* pad = pad_rows;
     for (int p = p0; p < p1; ++p) {
@@ -410,7 +416,7 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
         run_packed_bptr(pn, kc, ap + t, pl.astride, bptr.data() + long(p) * kKBlock, c, tr, acc);
       }
     }
-  }
+  });
 }
 
 // part_ch[(m0 + m)·ld + n] (+)= Σ_k A[k][m]·B_p[k][n] for rows m < mrows of the packed A (stride
@@ -438,10 +444,7 @@ void wgrad_transposed(const WgradPlan& pl, const float* x, const float* dy, int 
   float* bp = thread_scratch(ScratchSlot::WgradPackedB).get(size_t(pl.btot));
   float* ap = thread_scratch(ScratchSlot::WgradPackedA).get(size_t(kKBlock) * pl.astride + kMaxMR);
   PatchPacker pk{g, x, gi, pl.cig, {}, {}, {}, {}};
-  for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
-    const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
-    const bool acc = k0 != pl.chunk_begin(ch);
-    pk.set_pixels(k0, kc);
+  pl.for_each_block(ch, pk, [&](long k0, int kc, bool acc) {
     float* b = bp;
     for (const Panel& pn : pl.panels) {
       pk.pack(pn.n0, pn.ncols, b, pn.nr());
@@ -449,7 +452,7 @@ void wgrad_transposed(const WgradPlan& pl, const float* x, const float* dy, int 
     }
     pack_dy(g, dy, gi, k0, kc, 0, pl.cog, ap, pl.astride);
     multiply_panels(pl, kc, ap, bp, 0, pl.cog, pl.Mw, part + ch * pl.wg, acc);
-  }
+  });
 }
 
 // Normal: part[(ky,kx,ci)][co] of chunk ch, group gi, row blocks [mb0, mb1) of kPackRows rows of X.
@@ -459,10 +462,7 @@ void wgrad_normal(const WgradPlan& pl, const float* x, const float* dy, int gi, 
   float* bp = thread_scratch(ScratchSlot::WgradPackedB).get(size_t(pl.btot));
   float* ap = thread_scratch(ScratchSlot::WgradPackedA).get(size_t(kKBlock) * pl.astride + kMaxMR);
   PatchPacker pk{g, x, gi, pl.cig, {}, {}, {}, {}};
-  for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
-    const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
-    const bool acc = k0 != pl.chunk_begin(ch);
-    pk.set_pixels(k0, kc);
+  pl.for_each_block(ch, pk, [&](long k0, int kc, bool acc) {
     float* b = bp;
     for (const Panel& pn : pl.panels) {
       pack_dy(g, dy, gi, k0, kc, pn.n0, pn.ncols, b, pn.nr());
@@ -473,7 +473,7 @@ void wgrad_normal(const WgradPlan& pl, const float* x, const float* dy, int gi, 
       pk.pack(m0, mrows, ap, pl.astride);
       multiply_panels(pl, kc, ap, bp, m0, mrows, pl.cog, part + ch * pl.wg, acc);
     }
-  }
+  });
 }
 
 // dw (group gi) += part[0] + part[1] + ... in chunk order, element by element (contiguous streams);
