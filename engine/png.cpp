@@ -174,14 +174,14 @@ void append_to_vector(void* ctx, void* data, int size) {
 
 }  // namespace
 
-bool png_is_16bit(const std::string& path) {
-  auto buf = read_file(path);
-  return probe(path, buf).is16;
-}
+bool png_is_16bit(const std::string& path) { return png_is_16bit(path, read_file(path)); }
+bool png_is_16bit(const std::string& path, const std::string& buf) { return probe(path, buf).is16; }
 
-Image8 read_png8(const std::string& path, int channels) {
+Image8 read_png8(const std::string& path, int channels) { return decode_png8(path, read_file(path), channels); }
+Image16 read_png16(const std::string& path) { return decode_png16(path, read_file(path)); }
+
+Image8 decode_png8(const std::string& path, const std::string& buf, int channels) {
   if (channels < 1 || channels > 4) throw std::invalid_argument("read_png8: channels must be 1..4 (" + path + ")");
-  auto buf = read_file(path);
   PngInfo info = probe(path, buf);
   if (info.is16) throw png_error(path, "expected an 8-bit PNG, got " + describe(info));
   int w = 0, h = 0, c = 0;
@@ -198,8 +198,7 @@ Image8 read_png8(const std::string& path, int channels) {
   return img;
 }
 
-Image16 read_png16(const std::string& path) {
-  auto buf = read_file(path);
+Image16 decode_png16(const std::string& path, const std::string& buf) {
   PngInfo info = probe(path, buf);
   if (!info.is16 || info.C != 1)
     throw png_error(path, "expected a 16-bit single-channel PNG, got " + describe(info));
@@ -256,15 +255,6 @@ void write_png16(const std::string& path, const Image16& img) {
   write_atomic(path, out);
 }
 
-Tensor read_depth_png(const std::string& path, double scale) {
-  if (!(scale > 0)) throw std::invalid_argument("read_depth_png: " + path + ": scale must be > 0");
-  Image16 img = read_png16(path);
-  Tensor t = Tensor::empty({img.H, img.W}, DType::F32);
-  float* d = t.data<float>();
-  for (std::size_t i = 0; i < img.px.size(); ++i) d[i] = float(double(img.px[i]) / scale);
-  return t;
-}
-
 void write_depth_png(const std::string& path, const Tensor& depth_hw, double scale) {
   if (!(scale > 0)) throw std::invalid_argument("write_depth_png: " + path + ": scale must be > 0");
   if (!(depth_hw.rank() == 2 || (depth_hw.rank() == 3 && depth_hw.dim(2) == 1)))
@@ -282,14 +272,6 @@ void write_depth_png(const std::string& path, const Tensor& depth_hw, double sca
     img.px[i] = uint16_t(q);
   }
   write_png16(path, img);
-}
-
-Tensor read_rgb_png(const std::string& path) {
-  Image8 img = read_png8(path, 3);
-  Tensor t = Tensor::empty({img.H, img.W, 3}, DType::F32);
-  float* d = t.data<float>();
-  for (std::size_t i = 0; i < img.px.size(); ++i) d[i] = float(img.px[i]);
-  return t;
 }
 
 }  // namespace mondi

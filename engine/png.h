@@ -25,13 +25,14 @@ struct Image16 {  // single channel 16-bit
 Image8 read_png8(const std::string& path, int channels = 3);  // converts grey/RGBA to `channels`
 Image16 read_png16(const std::string& path);                  // fails unless the file is 16-bit, 1 channel
 bool png_is_16bit(const std::string& path);
+// The same, from the file's bytes already in memory (`path` only names it in errors).
+Image8 decode_png8(const std::string& path, const std::string& bytes, int channels = 3);
+Image16 decode_png16(const std::string& path, const std::string& bytes);
+bool png_is_16bit(const std::string& path, const std::string& bytes);
 void write_png8(const std::string& path, const Image8& img);
 void write_png16(const std::string& path, const Image16& img);
 
-// Depth maps as [H][W] float tensors in metres.
-Tensor read_depth_png(const std::string& path, double scale = 256.0);  // value / scale
+// Depth map [H][W] in metres as value = floor(depth·scale). (Reading, from PNG or PGM: engine/image_file.h.)
 void write_depth_png(const std::string& path, const Tensor& depth_hw, double scale = 256.0);
-// RGB image as an [H][W][3] float tensor with values in [0, 255] (integral), as the reference loads it.
-Tensor read_rgb_png(const std::string& path);
 
 }  // namespace mondi

@@ -20,6 +20,7 @@
 
 #include "cli_fixture.h"
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "model/checkpoint.h"
 #include "train/data/path_list.h"
 
@@ -196,7 +197,7 @@ TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, c
     const fs::path d = work() / "empty_sparse";
     fs::create_directories(d);
     const std::string te = (void_set() / "testing/void/void_test").string();
-    Tensor zero = read_depth_png(data::read_path_list(te + "_sparse_depth_60.txt").paths[0]);
+    Tensor zero = read_depth_image(data::read_path_list(te + "_sparse_depth_60.txt").paths[0]);
     std::fill(zero.data<float>(), zero.data<float>() + zero.numel(), 0.0f);
     write_depth_png((d / "zero.png").string(), zero);
     data::write_path_list((d / "image.txt").string(), {data::read_path_list(te + "_image_60.txt").paths[0]});

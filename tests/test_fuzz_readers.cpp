@@ -1,4 +1,4 @@
-// Seeded mutation fuzzing of every reader of the project (PNG 8/16-bit, .npy, checkpoint, intrinsics
+// Seeded mutation fuzzing of every reader of the project (PNG 8/16-bit, PGM/PPM, .npy, checkpoint, intrinsics
 // text, pose files, path lists). Each case writes a mutated copy of a valid file and reads it back;
 // the reader must either fail with an exception that names the file, or return a correct result:
 //   - for formats under checksums (PNG chunks, checkpoints), a mutation that leaves the checksums
@@ -21,6 +21,7 @@
 
 #include "data_fixture.h"
 #include "engine/crc32.h"
+#include "engine/image_file.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
@@ -226,6 +227,24 @@ TEST_CASE("fuzz: 8-bit RGB PNG reader") {
     Image8 r = read_png8(p, 3);
     REQUIRE(r.px.size() == std::size_t(r.H) * std::size_t(r.W) * 3);
     if (!may_change) CHECK(r.px == img.px);
+  });
+  fs::remove_all(dir);
+}
+
+TEST_CASE("fuzz: PGM/PPM readers (binary and ASCII)") {
+  const fs::path dir = data::testing::temp_folder("fuzz_pnm");
+  // No checksum: a mutated file that still parses must still describe a consistent raster.
+  Bytes p5 = "P5\n# depth\n6 4\n65535\n";
+  for (int i = 0; i < 24; ++i) p5 += char(i * 7), p5 += char(i * 13);
+  fuzz("pgm16", p5, dir, 9, generic_only, [&](const std::string& p, bool) {
+    Image16 r = read_image16(p);
+    REQUIRE(r.px.size() == std::size_t(r.H) * std::size_t(r.W));
+  });
+  Bytes p3 = "P3\n3 2\n200\n";
+  for (int i = 0; i < 18; ++i) p3 += std::to_string(i * 11) + (i % 3 == 2 ? "\n" : " ");
+  fuzz("ppm_ascii", p3, dir, 10, generic_only, [&](const std::string& p, bool) {
+    Image8 r = read_image8(p, 3);
+    REQUIRE(r.px.size() == std::size_t(r.H) * std::size_t(r.W) * 3);
   });
   fs::remove_all(dir);
 }

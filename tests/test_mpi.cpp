@@ -7,6 +7,7 @@
 
 #include "cli_fixture.h"
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "train/data/path_list.h"
 
 using namespace mondi::cli_test;
@@ -114,7 +115,7 @@ TEST_CASE("mpirun train: the start-up scan is split over the ranks and every ran
   const fs::path d = work() / "mpi_scan";
   fs::create_directories(d);
   mondi::data::PathList t0 = mondi::data::read_path_list(tr + "_teacher_output_60-nearest.txt");
-  mondi::Tensor z = mondi::read_depth_png(t0.paths[3]);
+  mondi::Tensor z = mondi::read_depth_image(t0.paths[3]);
   std::fill(z.data<float>(), z.data<float>() + z.numel(), 0.0f);
   mondi::write_depth_png((d / "zero_teacher.png").string(), z);
   std::vector<std::string> paths = t0.paths;

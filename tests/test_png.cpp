@@ -8,6 +8,7 @@
 #include <string>
 
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "engine/rng.h"
 
 using namespace mondi;
@@ -109,15 +110,15 @@ TEST_CASE("depth PNG stores floor(d*256) and reads value/256") {
   Image16 raw = read_png16(p);
   std::vector<uint16_t> want = {0, 256, 257, 256, 640, 65535, 65535, 0, 0, uint16_t(std::floor(10.123f * 256.0))};
   CHECK(raw.px == want);
-  Tensor back = read_depth_png(p);
+  Tensor back = read_depth_image(p);
   REQUIRE(back.shape() == Shape{2, 5});
   for (int i = 0; i < 10; ++i) CHECK(back.data<float>()[i] == float(want[i] / 256.0));
   // Quantised values survive a second round trip exactly.
   write_depth_png(p, back);
-  Tensor again = read_depth_png(p);
+  Tensor again = read_depth_image(p);
   for (int i = 0; i < 10; ++i) CHECK(again.data<float>()[i] == back.data<float>()[i]);
   // Other scales (TUM uses 5000).
-  Tensor s = read_depth_png(p, 5000.0);
+  Tensor s = read_depth_image(p, 5000.0);
   CHECK(s.data<float>()[1] == doctest::Approx(256.0 / 5000.0));
   fs::remove_all(dir);
 }
@@ -129,7 +130,7 @@ TEST_CASE("RGB tensor reader gives integral floats in [0,255]") {
   for (int i = 0; i < 18; ++i) img.px.push_back(uint8_t(i * 15));
   auto p = (dir / "rgb.png").string();
   write_png8(p, img);
-  Tensor t = read_rgb_png(p);
+  Tensor t = read_rgb_image(p);
   REQUIRE(t.shape() == Shape{2, 3, 3});
   for (int i = 0; i < 18; ++i) CHECK(t.data<float>()[i] == float(i * 15));
   CHECK(t.at({1, 2, 0}) == 15.0 * 15);
@@ -179,7 +180,7 @@ TEST_CASE("missing, corrupt, truncated and wrong-depth files give errors naming 
   rgb.px.assign(48, 100);
   auto p8 = (dir / "eight.png").string();
   write_png8(p8, rgb);
-  e = error_of([&] { read_depth_png(p8); });
+  e = error_of([&] { read_depth_image(p8); });
   CHECK(e.find(p8) != std::string::npos);
   CHECK(e.find("expected a 16-bit single-channel PNG, got 8-bit with 3 channels") != std::string::npos);
   e = error_of([&] { read_png8(good); });

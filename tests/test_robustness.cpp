@@ -21,6 +21,7 @@
 
 #include "cli_fixture.h"
 #include "engine/file_writer.h"
+#include "engine/image_file.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
 #include "model/posenet.h"
@@ -235,7 +236,7 @@ TEST_CASE("training data is checked before work starts") {
   fs::create_directories(d);
   // Teacher 0's map of sample 3 is all zero.
   data::PathList t0 = data::read_path_list(tr + "_teacher_output_60-nearest.txt");
-  Tensor z = read_depth_png(t0.paths[3]);
+  Tensor z = read_depth_image(t0.paths[3]);
   std::fill(z.data<float>(), z.data<float>() + z.numel(), 0.0f);
   write_depth_png((d / "zero_teacher.png").string(), z);
   std::vector<std::string> paths = t0.paths;
@@ -259,7 +260,7 @@ TEST_CASE("training data is checked before work starts") {
 
   // A sparse map with no point.
   data::PathList sz = data::read_path_list(tr + "_sparse_depth_60.txt");
-  Tensor e = read_depth_png(sz.paths[0]);
+  Tensor e = read_depth_image(sz.paths[0]);
   std::fill(e.data<float>(), e.data<float>() + e.numel(), 0.0f);
   write_depth_png((d / "empty_sparse.png").string(), e);
   paths = sz.paths;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "engine/rng.h"
 #include "model/teachers/geodesic_fill.h"
 #include "model/teachers/harmonic_fill.h"
@@ -386,8 +387,8 @@ TEST_CASE("teachers on the shared real frames (simulated VIO corners)") {
     return;
   }
   // Half resolution (every second pixel) keeps the test fast; 400 corners ≈ 0.5 % density.
-  Tensor gt_full = read_depth_png((dir / "frame-000116.depth.png").string(), 1000.0);
-  Tensor im_full = read_rgb_png((dir / "frame-000116.color.png").string());
+  Tensor gt_full = read_depth_image((dir / "frame-000116.depth.png").string(), 1000.0);
+  Tensor im_full = read_rgb_image((dir / "frame-000116.color.png").string());
   const int H = int(gt_full.dim(0)) / 2, W = int(gt_full.dim(1)) / 2;
   Tensor gt = Tensor::empty({H, W}), image = Tensor::empty({H, W, 3});
   for (int y = 0; y < H; ++y)

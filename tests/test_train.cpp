@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "model/checkpoint.h"
 #include "train/data/path_list.h"
 #include "train/synth/write_dataset.h"
@@ -41,7 +42,7 @@ const fs::path& dataset_root() {
     for (int t = 0; t < 2; ++t) {
       std::vector<std::string> out;
       for (size_t i = 0; i < gt.paths.size(); ++i) {
-        Tensor d = read_depth_png(gt.paths[i]);
+        Tensor d = read_depth_image(gt.paths[i]);
         float* p = d.data<float>();
         for (int64_t k = 0; k < d.numel(); ++k) {
           const int64_t y = k / 96, x = k % 96;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "engine/colormap.h"
+#include "engine/image_file.h"
 #include "engine/file_reader.h"
 #include "engine/file_writer.h"
 #include "engine/npy.h"
@@ -40,8 +41,8 @@ Tensor read_map(const std::string& path, double png_scale) {
     if (t.rank() != 2) throw std::runtime_error(path + ": expected a [H][W] array, got " + shape_str(t.shape()));
     return t;
   }
-  if (ext == ".png") return read_depth_png(path, png_scale);
-  throw std::runtime_error(path + ": expected a 16-bit .png depth map or a .npy array");
+  if (has_image_extension(path)) return read_depth_image(path, png_scale);
+  throw std::runtime_error(path + ": expected a 16-bit .png/.pgm depth map or a .npy array");
 }
 
 std::string csv_num(double v) {

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "engine/colormap.h"
+#include "engine/image_file.h"
 #include "engine/file_writer.h"
 #include "engine/npy.h"
 #include "engine/png.h"
@@ -151,8 +152,8 @@ int run(const std::vector<std::string>& args) {
 
   for (std::size_t i = 0; i < images.size(); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    Tensor rgb = read_rgb_png(images[i]);              // [H][W][3], 0..255
-    Tensor sparse = read_depth_png(sparses[i]);        // [H][W], metres
+    Tensor rgb = read_rgb_image(images[i]);              // [H][W][3], 0..255
+    Tensor sparse = read_depth_image(sparses[i]);        // [H][W], metres
     Tensor K = read_intrinsics(intrinsics.size() == 1 ? intrinsics[0] : intrinsics[i]);
     const int64_t H = rgb.dim(0), W = rgb.dim(1);
     if (sparse.dim(0) != H || sparse.dim(1) != W)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "tools/command.h"
 #include "tools/flags.h"
 #include "train/data/formats.h"
@@ -51,7 +52,7 @@ int run(const std::vector<std::string>& args) {
   int64_t total = 0;
   for (std::size_t i = 0; i < images.size(); ++i) {
     Tensor im = data::read_image(images.paths[i]);
-    Tensor gt = read_depth_png(depths.paths[i], scale);
+    Tensor gt = read_depth_image(depths.paths[i], scale);
     if (gt.dim(0) != im.dim(0) || gt.dim(1) != im.dim(1))
       throw std::runtime_error(depths.where(i) + ": depth " + shape_str(gt.shape()) + " and image " +
                                shape_str(im.shape()) + " differ in size");

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "engine/npy.h"
+#include "engine/image_file.h"
 #include "engine/png.h"
 
 namespace mondi::teachers {
@@ -69,12 +70,12 @@ Tensor load_teacher_map(const std::string& path, int H, int W, TeacherMapPolicy 
     return path.size() >= e.size() && path.compare(path.size() - e.size(), e.size(), e) == 0;
   };
   if (ends(".npy")) m = load_npy(path, DType::F32);
-  else if (ends(".png")) {
-    if (!png_is_16bit(path))
-      throw std::runtime_error(path + ": teacher maps must be 16-bit single-channel PNGs (metres x 256)");
-    m = read_depth_png(path, 256.0);
+  else if (has_image_extension(path)) {
+    if (!image_is_16bit(path))
+      throw std::runtime_error(path + ": teacher maps must be 16-bit single-channel PNG or PGM files (metres x 256)");
+    m = read_depth_image(path, 256.0);
   } else
-    throw std::runtime_error(path + ": teacher maps must be .png (16-bit, metres x 256) or .npy (float, metres)");
+    throw std::runtime_error(path + ": teacher maps must be .png or .pgm (16-bit, metres x 256) or .npy (float, metres)");
   TeacherMapReport r = check_teacher_map(m, H, W, path, policy);
   if (report) *report = r;
   return m;

@@ -25,7 +25,7 @@ struct TeacherMapReport {
 // map: [H][W] float32, modified in place under Mask. `what` names the file in messages.
 TeacherMapReport check_teacher_map(Tensor& map, int H, int W, const std::string& what, TeacherMapPolicy policy);
 
-// Reads a .png (16-bit, /256) or .npy teacher map and checks it against H×W.
+// Reads a 16-bit .png/.pgm (/256) or .npy teacher map and checks it against H×W.
 Tensor load_teacher_map(const std::string& path, int H, int W, TeacherMapPolicy policy,
                         TeacherMapReport* report = nullptr);
 

@@ -14,6 +14,7 @@
 
 #include "engine/file_reader.h"
 #include "engine/file_writer.h"
+#include "engine/image_file.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 
@@ -65,7 +66,7 @@ void check_rigid(const Mat4& T, const std::string& path, const char* which) {
 }  // namespace
 
 ImageTriplet read_image_triplet(const std::string& path) {
-  Tensor all = read_rgb_png(path);
+  Tensor all = read_rgb_image(path);
   const int64_t H = all.dim(0), W3 = all.dim(1);
   if (W3 % 3 != 0)
     throw std::runtime_error(path + ": image triplet width " + std::to_string(W3) + " is not divisible by 3");
@@ -99,25 +100,25 @@ void write_image_triplet(const std::string& path, const Tensor& prev, const Tens
   write_png8(path, to_image8(all));
 }
 
-Tensor read_image(const std::string& path) { return read_rgb_png(path); }
+Tensor read_image(const std::string& path) { return read_rgb_image(path); }
 
 void write_image(const std::string& path, const Tensor& image) {
   check_image(image, path);
   write_png8(path, to_image8(image));
 }
 
-Tensor read_depth(const std::string& path) { return read_depth_png(path, 256.0); }
+Tensor read_depth(const std::string& path) { return read_depth_image(path, 256.0); }
 void write_depth(const std::string& path, const Tensor& depth) { write_depth_png(path, depth, 256.0); }
 
 Tensor read_validity(const std::string& path) {
   Tensor v;
-  if (png_is_16bit(path)) {
-    Image16 img = read_png16(path);
+  if (image_is_16bit(path)) {
+    Image16 img = read_image16(path);
     v = Tensor::empty({img.H, img.W});
     float* o = v.data<float>();
     for (std::size_t i = 0; i < img.px.size(); ++i) o[i] = img.px[i] > 0 ? 1.0f : 0.0f;
   } else {
-    Image8 img = read_png8(path, 1);
+    Image8 img = read_image8(path, 1);
     v = Tensor::empty({img.H, img.W});
     float* o = v.data<float>();
     for (std::size_t i = 0; i < img.px.size(); ++i) o[i] = img.px[i] > 0 ? 1.0f : 0.0f;

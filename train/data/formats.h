@@ -7,7 +7,7 @@
 //   focal·baseline .npy of 2 values [f, B]
 //   relative poses text file of two 4x4 row-major matrices T_{t->t-1} then T_{t->t+1} (metres;
 //                  X_tau = T_{t->tau} X_t), written by `mondi synth` and `mondi import-rgbd`
-// Every error names the file.
+// Every image and depth map may also be a PGM/PPM file (engine/image_file.h). Every error names the file.
 #include <array>
 #include <string>
 

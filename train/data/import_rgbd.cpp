@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "engine/png.h"
+#include "engine/image_file.h"
 #include "train/data/corner_points.h"
 #include "train/data/path_list.h"
 
@@ -165,7 +166,7 @@ RgbdSequence scan_numbered(const fs::path& dir, bool sun3d) {
 std::string rel(const fs::path& p, const fs::path& root) { return fs::relative(p, root).generic_string(); }
 
 Tensor read_raw_depth(const std::string& path, double scale) {
-  Tensor d = read_depth_png(path, scale);
+  Tensor d = read_depth_image(path, scale);
   float* v = d.data<float>();
   for (int64_t i = 0; i < d.numel(); ++i) v[i] = float(std::floor(double(v[i]) * 256.0) / 256.0);  // storage grid
   return d;
