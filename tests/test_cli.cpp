@@ -19,9 +19,10 @@
 #include <vector>
 
 #include "cli_fixture.h"
-#include "engine/png.h"
 #include "engine/image_file.h"
+#include "engine/png.h"
 #include "model/checkpoint.h"
+#include "train/data/formats.h"
 #include "train/data/path_list.h"
 
 using namespace mondi;
@@ -46,13 +47,26 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   CHECK(out.find("MAE") != std::string::npos);
   CHECK(out.find("congruence of") != std::string::npos);
   CHECK(count_lines(csv) == 3);  // header + 2 test images
-  for (const char* f : {"000000.png", "000001.png"}) {
-    const fs::path png = err / "last" / f;
-    REQUIRE(fs::exists(png));
-    const Image8 im = read_png8(png.string());
-    CHECK(im.H == 64);
-    CHECK(im.W == 96);
-  }
+  // Error maps: <error_map_path>/<run folder>-<checkpoint stem>/<frame>.png, the frame named after its
+  // ground truth file; a second run's last.mondi gets its own folder.
+  const std::vector<std::string> gt = data::read_path_list(te + "_ground_truth_60.txt").paths;
+  REQUIRE(gt.size() == 2);
+  CHECK(out.find("error maps of " + (run_dir / "last.mondi").string() + " -> " + (err / "run_void-last").string()) !=
+        std::string::npos);
+  fs::create_directories(work() / "other_run");
+  fs::copy_file(run_dir / "last.mondi", work() / "other_run" / "last.mondi", fs::copy_options::overwrite_existing);
+  ok("eval --checkpoint " + (work() / "other_run" / "last.mondi").string() + " --image_path " + te +
+     "_image_60.txt --sparse_depth_path " + te + "_sparse_depth_60.txt --intrinsics_path " + te +
+     "_intrinsics_60.txt --ground_truth_path " + te + "_ground_truth_60.txt --error_map_path " + err.string());
+  for (const char* run : {"run_void-last", "other_run-last"})
+    for (const auto& g : gt) {
+      const fs::path png = err / run / (fs::path(g).stem().string() + ".png");
+      INFO(png);
+      REQUIRE(fs::exists(png));
+      const Image8 im = read_png8(png.string());
+      CHECK(im.H == 64);
+      CHECK(im.W == 96);
+    }
 
   const fs::path inf = work() / "infer";
   ok("infer --checkpoint " + (run_dir / "last.mondi").string() + " --image_list " + te +
@@ -232,4 +246,60 @@ TEST_CASE("teachers: frames run in parallel and write the same bytes as one thre
   const auto one = teachers(1), two = teachers(2);
   CHECK(one.size() == 4 * 6);  // 6 frames × 4 teachers
   CHECK(one == two);
+}
+
+TEST_CASE("import-rgbd and simulate-sparse share one corner sampler with the same defaults") {
+  const fs::path in = work() / "rgbd_plain", imp = work() / "rgbd_imported", sim = work() / "rgbd_simulated";
+  fs::create_directories(in);
+  const int H = 48, W = 64;
+  std::vector<std::string> images, depths;
+  for (int k = 0; k < 3; ++k) {
+    Tensor im = Tensor::empty({H, W, 3}), d = Tensor::empty({H, W});
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        for (int c = 0; c < 3; ++c)
+          im.data<float>()[(y * W + x) * 3 + c] = float(((x + 2 * k) / 5 + y / 7 + c) % 2 ? 220 : 25);
+        d.data<float>()[y * W + x] = x < 3 * W / 4 ? 1.5f + 0.25f * float(k) : 20.0f;  // the right quarter at 20 m
+      }
+    data::write_image((in / (std::to_string(k) + ".png")).string(), im);
+    write_depth_png((in / (std::to_string(k) + "_depth.png")).string(), d, 1000.0);
+    images.push_back((in / (std::to_string(k) + ".png")).string());
+    depths.push_back((in / (std::to_string(k) + "_depth.png")).string());
+  }
+  data::write_path_list((work() / "rgbd_images.txt").string(), images);
+  data::write_path_list((work() / "rgbd_depths.txt").string(), depths);
+  ok("import-rgbd --input " + in.string() + " --output " + imp.string() +
+     " --format plain --depth_scale 1000 --fx 50 --fy 50 --cx 32 --cy 24 --n_points 40 --nested_points 15 --quiet");
+  ok("simulate-sparse --image_path " + (work() / "rgbd_images.txt").string() + " --depth_path " +
+     (work() / "rgbd_depths.txt").string() + " --depth_scale 1000 --n_points 40 --output_path " + sim.string());
+  for (int k = 0; k < 3; ++k) {
+    CAPTURE(k);
+    const Tensor a = data::read_depth((imp / "data/rgbd_plain/sparse_depth" / (std::to_string(k) + ".png")).string());
+    const Tensor b = data::read_depth((sim / "sparse_depth" / ("00000" + std::to_string(k) + "-" + std::to_string(k) + ".png")).string());
+    CHECK(a.to_vector() == b.to_vector());  // the same points, the same depths
+    int n = 0, far = 0;
+    for (double v : a.to_vector()) n += v > 0, far += v > 8;
+    CHECK(n == 40);
+    CHECK(far == 0);  // --max_point_depth 8 by default
+  }
+  // Every frame is scored by default, and the lists are relative to the folder that holds them.
+  CHECK(count_lines(imp / "test_image.txt") == 3);
+  CHECK(count_lines(imp / "test_sparse_depth_15.txt") == 3);
+  fs::rename(imp, work() / "rgbd_moved");
+  CHECK(data::read_path_list((work() / "rgbd_moved/test_sparse_depth.txt").string()).size() == 3);
+  fs::rename(sim, work() / "sim_moved");
+  CHECK(data::read_path_list((work() / "sim_moved/image.txt").string()).size() == 3);
+  // --help states the defaults.
+  for (const char* c : {"import-rgbd", "simulate-sparse"}) {
+    const std::string help = run(std::string(c) + " --help").out;
+    INFO(c << ": " << help);
+    CHECK(help.find("--max_point_depth") != std::string::npos);
+    CHECK(help.find("(default: 8") != std::string::npos);
+    CHECK(help.find("--corner_window") != std::string::npos);
+    CHECK(help.find("(default: binomial") != std::string::npos);
+  }
+  CHECK(run("import-rgbd --help").out.find("(default: all") != std::string::npos);
+  Result r = run("simulate-sparse --image_path x --depth_path y --output_path z --corner_window gauss");
+  CHECK(r.code == 2);
+  CHECK(r.out.find("--corner_window: expected binomial or box, got 'gauss'") != std::string::npos);
 }

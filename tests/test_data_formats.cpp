@@ -26,7 +26,7 @@ static bool same(const Tensor& a, const Tensor& b) { return a.shape() == b.shape
 TEST_CASE("path lists: one path per line, '#' comments, no blank line inside, resolve against the root") {
   auto dir = temp_folder("pathlist");
   write_text(dir / "list.txt", "# comment\na/b.png\r\n/abs/c.png\n  d.png \t\n\n \n");
-  PathList l = read_path_list((dir / "list.txt").string(), "/root");
+  PathList l = read_path_list((dir / "list.txt").string(), "/root", Entries::MayBeMissing);
   REQUIRE(l.size() == 3);
   CHECK(l.paths[0] == "/root/a/b.png");
   CHECK(l.paths[1] == "/abs/c.png");
@@ -41,11 +41,12 @@ TEST_CASE("path lists: one path per line, '#' comments, no blank line inside, re
   CHECK(error_of([&] { read_path_list((dir / "nul.txt").string()); }).find("binary data") != std::string::npos);
   CHECK_THROWS(write_path_list((dir / "bad.txt").string(), {"#x.png"}));
   CHECK_THROWS(write_path_list((dir / "bad.txt").string(), {" x.png"}));
-  PathList rel = read_path_list((dir / "list.txt").string());
-  CHECK(rel.paths[0] == "a/b.png");
+  PathList rel = read_path_list((dir / "list.txt").string(), "", Entries::MayBeMissing);
+  CHECK(rel.paths[0] == (dir / "a/b.png").string());  // nothing exists: the list's own folder
 
   write_path_list((dir / "out.txt").string(), {"x.png", "y/z.png"});
-  CHECK(read_path_list((dir / "out.txt").string()).paths == std::vector<std::string>{"x.png", "y/z.png"});
+  CHECK(read_path_list((dir / "out.txt").string(), "", Entries::MayBeMissing).paths ==
+        std::vector<std::string>{(dir / "x.png").string(), (dir / "y/z.png").string()});
 
   std::string e = error_of([&] { read_path_list((dir / "missing.txt").string()); });
   CHECK(e.find("missing.txt") != std::string::npos);
@@ -54,7 +55,7 @@ TEST_CASE("path lists: one path per line, '#' comments, no blank line inside, re
   e = error_of([&] { read_path_list((dir / "empty.txt").string()); });
   CHECK(e.find("empty.txt: no entries") != std::string::npos);
 
-  PathList two = read_path_list((dir / "out.txt").string());
+  PathList two = read_path_list((dir / "out.txt").string(), "", Entries::MayBeMissing);
   e = error_of([&] { check_aligned(l, two); });
   CHECK(e.find("out.txt has 2 entries") != std::string::npos);
   CHECK(e.find("list.txt:4") != std::string::npos);
@@ -180,6 +181,47 @@ TEST_CASE("KITTI stereo: stream 1 uses the right camera as 0 and the left image 
   fs::remove_all(s.dir);
 }
 
+TEST_CASE("path lists: the dataset root is --root, else the list's folder or the nearest folder above it") {
+  auto dir = temp_folder("list_root");
+  fs::create_directories(dir / "data/seq/image");
+  fs::create_directories(dir / "training/void");
+  write_text(dir / "data/seq/image/0.png", "x");
+  write_text(dir / "data/seq/image/1.png", "x");
+  // Beside the data (import-rgbd, simulate-sparse): the list's own folder.
+  write_text(dir / "data/beside.txt", "seq/image/0.png\nseq/image/1.png\n");
+  PathList a = read_path_list((dir / "data/beside.txt").string());
+  CHECK(a.root == (dir / "data").string());
+  CHECK(a.root_rule == "the folder holding the list");
+  CHECK(a.paths[1] == (dir / "data/seq/image/1.png").string());
+  // The reference layout: training/void/*.txt relative to the folder two levels up.
+  write_text(dir / "training/void/void_train_image.txt", "data/seq/image/0.png\ndata/seq/image/1.png\n");
+  PathList b = read_path_list((dir / "training/void/void_train_image.txt").string());
+  CHECK(fs::path(b.root) == fs::absolute(dir).lexically_normal());
+  CHECK(b.root_rule == "the nearest folder above the list that holds its first entry");
+  CHECK(fs::path(b.paths[0]) == fs::absolute(dir).lexically_normal() / "data/seq/image/0.png");
+  // --root wins, and every entry must exist under it.
+  std::string e = error_of([&] { read_path_list((dir / "training/void/void_train_image.txt").string(), (dir / "data").string()); });
+  CHECK(e.find("void_train_image.txt:1: data/seq/image/0.png does not exist under the root " + (dir / "data").string() +
+               " (given by --root)") != std::string::npos);
+  // A later entry that is missing names its line, the root and how it was found.
+  write_text(dir / "training/void/gap.txt", "data/seq/image/0.png\ndata/seq/image/7.png\n");
+  e = error_of([&] { read_path_list((dir / "training/void/gap.txt").string()); });
+  CHECK(e.find("gap.txt:2: data/seq/image/7.png does not exist under the root") != std::string::npos);
+  CHECK(e.find("(the nearest folder above the list") != std::string::npos);
+  CHECK(e.find("pass --root with the folder") != std::string::npos);
+  // Entries relative to the current folder only: the hint says so.
+  const fs::path cwd = fs::current_path();
+  fs::current_path(dir / "data");
+  write_text(dir / "training/elsewhere.txt", "seq/image/0.png\n");
+  e = error_of([&] { read_path_list((dir / "training/elsewhere.txt").string()); });
+  fs::current_path(cwd);
+  CHECK(e.find("it exists relative to the current folder: pass --root .") != std::string::npos);
+  // Absolute entries need no root.
+  write_text(dir / "training/abs.txt", (dir / "data/seq/image/0.png").string() + "\n");
+  CHECK(read_path_list((dir / "training/abs.txt").string()).paths[0] == (dir / "data/seq/image/0.png").string());
+  fs::remove_all(dir);
+}
+
 TEST_CASE("dataset errors name the file and the list line") {
   TinySet s = make_tiny_set("ds_errors", 3, 6, 8, 1, false);
   namespace fs = std::filesystem;
@@ -188,7 +230,7 @@ TEST_CASE("dataset errors name the file and the list line") {
     fs::remove(s.dir / "cam0/2_gt.png");
     std::string e = error_of([&] { Dataset ds(tiny_config(s, false)); });
     CHECK(e.find("cam0_ground_truth.txt:3") != std::string::npos);
-    CHECK(e.find("2_gt.png") != std::string::npos);
+    CHECK(e.find("cam0/2_gt.png does not exist under the root") != std::string::npos);
     DatasetConfig c = tiny_config(s, false);
     c.check_files_exist = false;
     Dataset lazy(c);

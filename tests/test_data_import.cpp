@@ -9,6 +9,7 @@
 #include "train/data/corner_points.h"
 #include "train/data/dataset.h"
 #include "train/data/import_rgbd.h"
+#include "train/data/path_list.h"
 
 using namespace mondi;
 using namespace mondi::data;
@@ -79,7 +80,7 @@ TEST_CASE("corner sparse depth: exact count, only valid pixels, corners of a che
       for (int c = 0; c < 3; ++c) img.data<float>()[(y * W + x) * 3 + c] = ((y / 8 + x / 8) % 2) ? 200.0f : 30.0f;
   Tensor depth = Tensor::full({H, W}, 2.0);
   for (int64_t x = 0; x < W; ++x) depth.data<float>()[x] = 0;  // first row invalid
-  Tensor sp = corner_sparse_depth(img, depth, 20, 4);
+  Tensor sp = corner_sparse_depth(img, depth, {.n_points = 20, .min_distance = 4});
   CHECK(nonzeros(sp) == 20);
   int near_corner = 0;
   for (int64_t y = 0; y < H; ++y)
@@ -91,8 +92,53 @@ TEST_CASE("corner sparse depth: exact count, only valid pixels, corners of a che
         near_corner += dy <= 1 && dx <= 1;
       }
   CHECK(near_corner == 20);  // 4x5 interior checker corners ≥ 4 px apart fill the 20 points
-  CHECK(nonzeros(corner_sparse_depth(img, depth, 5000, 4)) == H * W - W);  // capped at the valid pixels
-  CHECK(corner_sparse_depth(img, depth, 20, 4).to_vector() == sp.to_vector());  // deterministic
+  CHECK(nonzeros(corner_sparse_depth(img, depth, {.n_points = 5000, .min_distance = 4})) == H * W - W);  // capped at the valid pixels
+  CHECK(corner_sparse_depth(img, depth, {.n_points = 20, .min_distance = 4}).to_vector() == sp.to_vector());  // deterministic
+}
+
+TEST_CASE("corner sampler: nested selections, the depth cap and the box / no-top-up variant") {
+  const int64_t H = 48, W = 64;
+  Tensor img = Tensor::empty({H, W, 3});
+  for (int64_t y = 0; y < H; ++y)
+    for (int64_t x = 0; x < W; ++x)
+      for (int c = 0; c < 3; ++c) img.data<float>()[(y * W + x) * 3 + c] = ((y / 6 + x / 6) % 2) ? 210.0f : 20.0f;
+  Tensor depth = Tensor::empty({H, W});
+  for (int64_t i = 0; i < H * W; ++i) depth.data<float>()[i] = i % W < W / 2 ? 2.0f : 12.0f;  // right half beyond 8 m
+  CornerOptions o{.n_points = 300, .min_distance = 4};
+  const std::vector<int64_t> order = corner_point_order(img, depth, o, o.n_points);
+  CHECK(order.size() == 300);
+  for (int64_t i : order) CHECK(depth.data<float>()[i] == 2.0f);  // the default cap of 8 m
+  for (int k : {1, 17, 60, 299}) {
+    CAPTURE(k);
+    const std::vector<int64_t> fewer = corner_point_order(img, depth, o, k);
+    CHECK(fewer == std::vector<int64_t>(order.begin(), order.begin() + k));  // a prefix: nested subsets
+    CornerOptions ok = o;
+    ok.n_points = k;
+    const Tensor sk = corner_sparse_depth(img, depth, ok);
+    CHECK(nonzeros(sk) == k);
+    for (int64_t i : fewer) CHECK(sk.data<float>()[i] == 2.0f);
+  }
+  o.max_depth = 0;  // no cap: the far half is sampled too
+  int far = 0;
+  for (int64_t i : corner_point_order(img, depth, o, o.n_points)) far += depth.data<float>()[i] > 8;
+  CHECK(far > 0);
+  // The variant: unweighted window, corners only; spaced, never within 2 px of the border, fewer than asked.
+  o = CornerOptions{.n_points = 1000, .min_distance = 5, .window = CornerWindow::Box5, .top_up = false};
+  const std::vector<int64_t> box = corner_point_order(img, depth, o, o.n_points);
+  CHECK(box.size() > 10);
+  CHECK(box.size() < 1000);
+  for (std::size_t a = 0; a < box.size(); ++a) {
+    const int64_t y = box[a] / W, x = box[a] % W;
+    CHECK(y >= 2);
+    CHECK(x >= 2);
+    CHECK(y < H - 2);
+    CHECK(x < W - 2);
+    for (std::size_t b = a + 1; b < box.size(); ++b) {
+      const int64_t dy = box[b] / W - y, dx = box[b] % W - x;
+      CHECK(dy * dy + dx * dx >= 25);
+    }
+  }
+  CHECK_THROWS_AS(corner_point_order(img, Tensor::zeros({H, W + 1}), o, 5), std::invalid_argument);
 }
 
 TEST_CASE("import-rgbd on the SUN3D sample: files, K, poses, loadable as a dataset") {
@@ -105,7 +151,7 @@ TEST_CASE("import-rgbd on the SUN3D sample: files, K, poses, loadable as a datas
   CHECK(r.sequence.format == "sun3d");
   CHECK(r.sequence.frames.size() == 5);
   CHECK(r.n_triplets == 1);  // only 000001 has both neighbours (000000, 000002)
-  CHECK(r.n_singles == 4);
+  CHECK(r.n_singles == 5);   // --singles all (the default): every frame is also a test sample
   CHECK(r.wrote_poses);
   const fs::path base = out / "data" / "sun3d-studyroom";
   CHECK(count_files(base / "image") == 1);
@@ -181,7 +227,7 @@ TEST_CASE("import-rgbd on the SUN3D sample: files, K, poses, loadable as a datas
   tc.stream0.ground_truth = (out / "test_ground_truth.txt").string();
   tc.stream0.intrinsics = (out / "test_intrinsics.txt").string();
   Dataset test(tc);
-  CHECK(test.size() == 4);
+  CHECK(test.size() == 5);
   CHECK_FALSE(test.load(3).has_triplet());
   fs::remove_all(out);
 }
@@ -250,11 +296,44 @@ TEST_CASE("import-rgbd: a TUM folder with rgb.txt, depth.txt and groundtruth.txt
   o.output = out.string();
   o.K = Mat3{20, 0, 8, 0, 20, 6, 0, 0, 1};
   o.n_points = 10;
+  o.nested_points = {4, 7};
   ImportResult r = import_rgbd(o);
   CHECK(r.sequence.format == "tum");
   CHECK(r.sequence.frames.size() == 4);
   CHECK(r.n_triplets == 2);
-  CHECK(r.n_singles == 2);
+  CHECK(r.n_singles == 4);  // --singles all
+  // Nested subsets: the k-point maps hold exactly k of the main map's points, with the same depth, and
+  // the 4-point set lies inside the 7-point set; their lists are aligned with the main lists.
+  const fs::path seq = out / "data" / in.filename();
+  for (const char* name : {"100.000000", "100.033000", "100.066000", "100.099000"}) {
+    CAPTURE(name);
+    const Tensor all = read_depth((seq / "sparse_depth" / (std::string(name) + ".png")).string());
+    const Tensor s4 = read_depth((seq / "sparse_depth_4" / (std::string(name) + ".png")).string());
+    const Tensor s7 = read_depth((seq / "sparse_depth_7" / (std::string(name) + ".png")).string());
+    CHECK(nonzeros(all) == 10);
+    CHECK(nonzeros(s4) == 4);
+    CHECK(nonzeros(s7) == 7);
+    for (int64_t i = 0; i < all.numel(); ++i) {
+      if (s4.data<float>()[i] > 0) CHECK(s7.data<float>()[i] == s4.data<float>()[i]);
+      if (s7.data<float>()[i] > 0) CHECK(all.data<float>()[i] == s7.data<float>()[i]);
+    }
+    CHECK(read_validity((seq / "validity_map_4" / (std::string(name) + ".png")).string()).to_vector() ==
+          validity_from_depth(s4).to_vector());
+  }
+  for (const char* split : {"train", "test"}) {
+    const PathList full = read_path_list((out / (std::string(split) + "_sparse_depth.txt")).string(), out.string());
+    const PathList nested = read_path_list((out / (std::string(split) + "_sparse_depth_4.txt")).string(), out.string());
+    REQUIRE(full.size() == nested.size());
+    for (std::size_t i = 0; i < full.size(); ++i)
+      CHECK(fs::path(full.paths[i]).filename() == fs::path(nested.paths[i]).filename());
+    CHECK(fs::exists(out / (std::string(split) + "_validity_map_7.txt")));
+  }
+  o.nested_points = {10};
+  CHECK(error_of([&] { import_rgbd(o); }).find("--nested_points: 10 must be at least 1 and below --n_points (10)") !=
+        std::string::npos);
+  o.nested_points = {4, 4};
+  CHECK(error_of([&] { import_rgbd(o); }).find("given twice") != std::string::npos);
+  o.nested_points = {};
   REQUIRE(r.wrote_poses);
   RelativePoses p = read_pose_file((out / "data" / in.filename() / "pose" / "100.033000.txt").string());
   // Frame 1: T_{t→t−1} = T_0⁻¹ T_1 = [R(θ), (0.1, 0, 0)]; T_{t→t+1} = T_2⁻¹ T_1 = [R(−θ), R(−2θ)(−0.1, 0, 0)].

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "engine/colormap.h"
+#include "train/data/corner_points.h"
 #include "train/eval/metrics.h"
 #include "train/eval/simulate_sparse.h"
 
@@ -105,7 +106,8 @@ TEST_CASE("simulated sparse depth: counts, validity, spacing and determinism") {
     for (int x = 0; x < W; ++x)
       for (int c = 0; c < 3; ++c) image.data<float>()[(y * W + x) * 3 + c] = ((x / 6 + y / 6) % 2) ? 200.f : 30.f;
   depth.data<float>()[0] = 0.f;
-  Tensor a = simulate_corner_sparse(image, depth, 40, 5), b = simulate_corner_sparse(image, depth, 40, 5);
+  const data::CornerOptions corners{.n_points = 40, .min_distance = 5};
+  Tensor a = data::corner_sparse_depth(image, depth, corners), b = data::corner_sparse_depth(image, depth, corners);
   CHECK(a.to_vector() == b.to_vector());
   std::vector<int> pts;
   for (int i = 0; i < H * W; ++i)

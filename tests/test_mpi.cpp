@@ -6,8 +6,8 @@
 #include <iterator>
 
 #include "cli_fixture.h"
-#include "engine/png.h"
 #include "engine/image_file.h"
+#include "engine/png.h"
 #include "train/data/path_list.h"
 
 using namespace mondi::cli_test;
@@ -152,16 +152,10 @@ TEST_CASE("mpirun train: a rank that fails ends every rank, names itself and lea
     for (std::size_t at = 0; (at = t.find(from, at)) != std::string::npos; at += to.size()) t.replace(at, from.size(), to);
     return t;
   };
-  for (const char* l : {"image", "sparse_depth", "intrinsics", "pose", "teacher_output_60-nearest",
-                        "teacher_output_60-geodesic"}) {
-    const std::string name = std::string("training/void/void_train_") + l + (l[0] == 't' ? ".txt" : "_60.txt");
-    std::ifstream in(data / name);
-    std::string a, b;
-    std::getline(in, a), std::getline(in, b);
-    in.close();
-    std::ofstream(data / name) << moved(a) << "\n" << moved(b) << "\n";
-    if (std::string(l) == "image")
-      for (const std::string& p : {moved(a), moved(b)}) std::ofstream(p) << "not a png";
+  // The lists are relative to the dataset root, so the copy's lists name the copy's files.
+  for (const std::string& p : mondi::data::read_path_list((data / "training/void/void_train_image_60.txt").string()).paths) {
+    REQUIRE(p.rfind(to, 0) == 0);
+    std::ofstream(p) << "not a png";
   }
   const std::string copy_flags = moved(posenet_flags(work() / "mpi_bad_run"));
   const auto t0 = std::chrono::steady_clock::now();
@@ -230,7 +224,8 @@ TEST_CASE("mpirun teachers and eval write the files one process writes") {
   const fs::path e1 = work() / "mpi_eval_1", e2 = work() / "mpi_eval_2";
   const std::string out1 = ok(eval(e1));
   std::string out2 = mpi_ok(2, eval(e2));
-  out2.replace(out2.find(e2.string()), e2.string().size(), e1.string());
+  for (std::size_t at = 0; (at = out2.find(e2.string(), at)) != std::string::npos; at += e1.string().size())
+    out2.replace(at, e2.string().size(), e1.string());
   CHECK(out1 == out2);  // rank 0 alone prints
   check_same_tree(e1, e2);
 }

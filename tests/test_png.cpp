@@ -4,11 +4,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <unistd.h>
 #include <string>
+#include <unistd.h>
 
-#include "engine/png.h"
 #include "engine/image_file.h"
+#include "engine/png.h"
 #include "engine/rng.h"
 
 using namespace mondi;

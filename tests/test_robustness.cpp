@@ -22,10 +22,10 @@
 #include "cli_fixture.h"
 #include "engine/file_writer.h"
 #include "engine/image_file.h"
+#include "engine/ops.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
 #include "model/posenet.h"
-#include "engine/ops.h"
 #include "train/data/formats.h"
 #include "train/data/path_list.h"
 

@@ -13,6 +13,7 @@
 
 #include "engine/npy.h"
 #include "engine/png.h"
+#include "train/data/path_list.h"
 #include "train/synth/write_dataset.h"
 
 using namespace mondi;
@@ -116,12 +117,14 @@ std::string slurp(const fs::path& p) {
   return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
-std::vector<std::string> lines(const fs::path& p) {
+std::vector<std::string> raw_lines(const fs::path& p) {
   std::istringstream in(slurp(p));
   std::vector<std::string> out;
   for (std::string l; std::getline(in, l) && !l.empty();) out.push_back(l);
   return out;
 }
+// The entries of a list, resolved as every command resolves them.
+std::vector<std::string> lines(const fs::path& p) { return mondi::data::read_path_list(p.string()).paths; }
 
 }  // namespace
 
@@ -289,7 +292,9 @@ TEST_CASE("synth writes the VOID layout: lists, triplets, 16-bit depth, validity
   SynthOptions r = resolve(o);
   VoidSample s = make_void_sample(r, Split::Train, 2);
   auto image = lines(a / "training/void/void_train_image_12.txt");
-  CHECK(fs::path(image[2]).is_absolute());
+  // Entries are relative to the dataset root (the folder two levels above training/void/).
+  CHECK(raw_lines(a / "training/void/void_train_image_12.txt")[2].rfind("data/void_synth/data/", 0) == 0);
+  CHECK(fs::path(image[2]) == fs::absolute(a).lexically_normal() / raw_lines(a / "training/void/void_train_image_12.txt")[2]);
   Image8 trip = read_png8(image[2]);
   CHECK(trip.W == 120);
   CHECK(trip.H == 30);

@@ -8,8 +8,8 @@
 #include <limits>
 #include <vector>
 
-#include "engine/png.h"
 #include "engine/image_file.h"
+#include "engine/png.h"
 #include "engine/rng.h"
 #include "model/teachers/geodesic_fill.h"
 #include "model/teachers/harmonic_fill.h"
@@ -18,6 +18,7 @@
 #include "model/teachers/nearest_fill.h"
 #include "model/teachers/teacher.h"
 #include "model/teachers/teacher_output.h"
+#include "train/data/corner_points.h"
 #include "train/eval/metrics.h"
 #include "train/eval/simulate_sparse.h"
 
@@ -397,7 +398,7 @@ TEST_CASE("teachers on the shared real frames (simulated VIO corners)") {
       for (int c = 0; c < 3; ++c)
         image.data<float>()[(y * W + x) * 3 + c] = im_full.data<float>()[((2 * y) * (2 * W) + 2 * x) * 3 + c];
     }
-  Tensor sparse = eval::simulate_corner_sparse(image, gt, 400, 3);
+  Tensor sparse = data::corner_sparse_depth(image, gt, {.n_points = 400, .min_distance = 3});
   const int64_t n = count_sparse_points(sparse);
   MESSAGE("sun3d frame 116 at 320x240: " << n << " corner points");
   CHECK(n > 300);

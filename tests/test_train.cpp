@@ -9,8 +9,8 @@
 #include <fstream>
 #include <vector>
 
-#include "engine/png.h"
 #include "engine/image_file.h"
+#include "engine/png.h"
 #include "model/checkpoint.h"
 #include "train/data/path_list.h"
 #include "train/synth/write_dataset.h"

@@ -3,25 +3,27 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <sstream>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "engine/colormap.h"
-#include "engine/image_file.h"
 #include "engine/file_reader.h"
 #include "engine/file_writer.h"
+#include "engine/image_file.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "engine/process_group.h"
+#include "model/depth_net_io.h"
 #include "tools/command.h"
 #include "tools/flags.h"
-#include "train/data/path_list.h"
-#include "model/depth_net_io.h"
 #include "train/data/dataset.h"
+#include "train/data/path_list.h"
 #include "train/eval/congruence.h"
 #include "train/eval/evaluate_model.h"
 #include "train/eval/metrics.h"
@@ -98,11 +100,12 @@ void add_flags(cli::Flags& f, EvalOptions& o) {
   f.add_double("--prediction_scale", "PNG value per metre of the predictions", &o.pred_scale, 256, cli::above(0, 1e7));
   f.add_string("--output_csv", "per-image metrics CSV (one row per prediction list and image)", &o.output_csv, "");
   f.add_string("--error_map_path",
-               "folder for colour-mapped |pred - gt| PNGs, one subfolder per list or checkpoint (black = not evaluated)",
+               "folder for colour-mapped |pred - gt| PNGs: <folder>/<list stem, or run folder-checkpoint stem>/<frame>.png, "
+               "the frame named after its ground truth path (black = not evaluated)",
                &o.error_map_dir, "");
   f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &o.error_map_max, 0.5,
                cli::above(0, 1e4));
-  f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &o.root, "");
+  f.add_string("--root", data::kRootFlagHelp, &o.root, "");
 }
 
 // Everything a run reports, per evaluated source (a prediction list or the checkpoint): the summary line,
@@ -212,16 +215,31 @@ class Report {
     cong_.clear();
   }
 
-  // <error_map_path>/<stem of the list or checkpoint>/<index>.png: |pred - gt| in turbo, black outside the range.
+  // <error_map_path>/<source>/<frame>.png: |pred - gt| in turbo, black outside the range. <source> is the
+  // list's stem, or <folder>-<stem> of a checkpoint (two runs' last.mondi differ by their folder); a name
+  // two sources of one run would share gets "-2", "-3", ...; <frame> is the ground truth's frame_stems name.
   void write_error_map(const std::string& source, size_t i, const Tensor& pred) {
     if (o_.error_map_dir.empty()) return;
+    if (frame_names_.empty()) frame_names_ = data::frame_stems(gt_.paths, "--ground_truth_path");
+    auto [it, added] = error_map_folders_.try_emplace(source);
+    if (added) {
+      const fs::path s(source);
+      std::string name = s.stem().string();
+      if (s.extension() == ".mondi" && !s.parent_path().filename().empty())
+        name = s.parent_path().filename().string() + "-" + name;
+      const std::string base = name;
+      for (int k = 2; used_folder_names_.count(name); ++k) name = base + "-" + std::to_string(k);
+      used_folder_names_.insert(name);
+      it->second = fs::path(o_.error_map_dir) / name;
+      if (fs::exists(it->second))
+        std::fprintf(stderr, "eval: replacing the error maps in %s\n", it->second.string().c_str());
+      std::printf("error maps of %s -> %s\n", source.c_str(), it->second.string().c_str());
+    }
     Tensor mask;
     Tensor e = eval::abs_error_map(pred, ground_truth(i), range_, &mask);
-    fs::path dir = fs::path(o_.error_map_dir) / fs::path(source).stem();
-    fs::create_directories(dir);
-    char name[32];
-    std::snprintf(name, sizeof name, "%06zu.png", i);
-    write_png8((dir / name).string(), colorize(e, 0.0, o_.error_map_max, &mask));
+    const fs::path file = it->second / (frame_names_[i] + ".png");
+    fs::create_directories(file.parent_path());
+    write_png8(file.string(), colorize(e, 0.0, o_.error_map_max, &mask));
   }
 
   const EvalOptions& o_;
@@ -232,6 +250,9 @@ class Report {
   std::vector<eval::Congruence> cong_;
   std::ostringstream csv_, cong_csv_;
   std::string markdown_rows_;
+  std::vector<std::string> frame_names_;
+  std::map<std::string, fs::path> error_map_folders_;
+  std::set<std::string> used_folder_names_;
 };
 
 // Runs the checkpoint on the image, sparse-depth and intrinsics lists (split over the processes under

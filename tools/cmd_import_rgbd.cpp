@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "tools/command.h"
+#include "tools/corner_flags.h"
 #include "tools/flags.h"
 #include "train/data/import_rgbd.h"
 
@@ -18,7 +19,8 @@ int run(const std::vector<std::string>& args) {
                       "image corners, the dense depth as ground truth, K.npy/K.txt, relative poses when the input has\n"
                       "camera poses (train_pose.txt). Layouts: tum (rgb.txt, depth.txt, groundtruth.txt), sun3d\n"
                       "(frame-N.color.png, frame-N.depth.png, frame-N.pose.txt, camera-intrinsics.txt), plain\n"
-                      "(N.png, N_depth.png). List paths are relative to --output (use it as the dataset root).");
+                      "(N.png, N_depth.png; PPM/PGM too). Sparse points: the corner sampler shared with simulate-sparse.\n"
+                      "List paths are relative to --output, where the lists are written, so the dataset can be moved.");
   mondi::data::ImportOptions o;
   double fx = 0, fy = 0, cx = 0, cy = 0;
   std::string intrinsics;
@@ -30,7 +32,12 @@ int run(const std::vector<std::string>& args) {
   f.add_int("--delta", "neighbour distance in frames for triplets (VOID uses 10 at 30 Hz)", &o.delta, 1, mondi::cli::between(1, 1e6));
   f.add_int("--n_points", "sparse points per frame (0: --density of the pixels)", &o.n_points, 0, mondi::cli::between(0, 1e7));
   f.add_double("--density", "fraction of pixels with a sparse point when --n_points is 0", &o.density, 0.005, mondi::cli::above(0, 1));
-  f.add_int("--min_distance", "minimum distance between chosen corners in pixels", &o.min_distance, 4, mondi::cli::between(0, 1e4));
+  f.add_ints("--nested_points",
+             "smaller point counts also written, each the first k points of the same ranking (so a subset of the "
+             "main points): sparse_depth_<k>/ and *_sparse_depth_<k>.txt, e.g. for teachers fed fewer points",
+             &o.nested_points, {}, mondi::cli::between(1, 1e7));
+  mondi::cli::CornerFlags corners;
+  mondi::cli::add_corner_flags(f, &corners);
   f.add_double("--depth_scale", "raw depth value / scale = metres (0: the layout's unit: tum 5000, sun3d 1000; plain records none, so it needs this flag)", &o.depth_scale, 0, mondi::cli::above(0, 1e7).or_value(0));
   f.add_string("--intrinsics", "3x3 K file (.txt with 9 numbers or .npy), overrides camera-intrinsics.txt", &intrinsics, "");
   f.add_double("--fx", "focal length x (with --fy --cx --cy, overrides camera-intrinsics.txt)", &fx, 0, mondi::cli::above(0, 1e6).or_value(0));
@@ -38,12 +45,14 @@ int run(const std::vector<std::string>& args) {
   f.add_double("--cx", "principal point x", &cx, 0, mondi::cli::between(-1e6, 1e6));
   f.add_double("--cy", "principal point y", &cy, 0, mondi::cli::between(-1e6, 1e6));
   f.add_double("--max_time_diff", "tum: largest rgb/depth/pose timestamp difference in seconds", &o.max_time_diff, 0.02, mondi::cli::above(0, 10));
-  f.add_double("--max_point_depth",
-               "metres; depths beyond it are never sampled as sparse points (ground truth keeps them; 0 = no cap)",
-               &o.max_point_depth, 0, mondi::cli::above(0, 1e4).or_value(0));
-  f.add_string("--singles", "which frames become single-frame samples: unpaired, all or none", &o.singles, "unpaired");
+  f.add_string("--singles",
+               "which frames also become single-frame test samples: all (the test lists then share frames with the "
+               "training triplets), unpaired (only frames without both neighbours: a disjoint split) or none",
+               &o.singles, o.singles);
   f.add_bool("--quiet", "no summary output", &quiet, false);
   if (!f.parse(args)) return f.exit_code();
+  if (!mondi::cli::finish_corner_flags(&corners, "mondi import-rgbd")) return 2;
+  o.corners = corners.options;
   const bool any_k = f.was_set("--fx") || f.was_set("--fy") || f.was_set("--cx") || f.was_set("--cy");
   if (any_k) {
     if (!(fx > 0 && fy > 0) || !f.was_set("--cx") || !f.was_set("--cy")) {

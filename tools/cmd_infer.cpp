@@ -10,50 +10,23 @@
 #include <stdexcept>
 
 #include "engine/colormap.h"
-#include "engine/image_file.h"
 #include "engine/file_writer.h"
+#include "engine/image_file.h"
 #include "engine/npy.h"
 #include "engine/png.h"
 #include "model/depth_net_io.h"
 #include "model/synthetic_weights.h"
 #include "tools/command.h"
+#include "tools/flags.h"
 #include "train/data/formats.h"
 #include "train/data/path_list.h"
-#include "tools/flags.h"
 
 namespace {
 
 using namespace mondi;
 namespace fs = std::filesystem;
 
-std::vector<std::string> read_list(const std::string& path) { return data::read_path_list(path).paths; }
 
-// Output stem of every input image: the image's path below the deepest folder that holds all inputs,
-// without its extension, so inputs that share a file name in different folders (VOID's
-// <sequence>/image/<n>.png) never write to the same output.
-std::vector<fs::path> output_stems(const std::vector<std::string>& images) {
-  std::vector<fs::path> abs;
-  for (const auto& p : images) abs.push_back(fs::absolute(p).lexically_normal());
-  auto is_under = [](const fs::path& p, const fs::path& dir) {
-    auto a = p.begin();
-    for (auto b = dir.begin(); b != dir.end(); ++b, ++a)
-      if (a == p.end() || *a != *b) return false;
-    return true;
-  };
-  fs::path common = abs[0].parent_path();
-  for (const auto& p : abs)
-    while (!is_under(p, common)) common = common.parent_path();
-  std::vector<fs::path> out;
-  std::set<std::string> seen;
-  for (std::size_t i = 0; i < abs.size(); ++i) {
-    fs::path rel = abs[i].lexically_relative(common);
-    rel.replace_extension();
-    if (!seen.insert(rel.string()).second)
-      throw std::invalid_argument("--image: " + images[i] + " is listed twice (its outputs would overwrite each other)");
-    out.push_back(rel);
-  }
-  return out;
-}
 
 // 3×3 intrinsics (.npy or a text file of 9 numbers) as a [1][3][3] tensor; data::read_intrinsics
 // rejects anything but a finite pinhole K.
@@ -99,7 +72,7 @@ int run(const std::vector<std::string>& args) {
                "extension (one image: its file name), so same-named images in different folders never collide.\n"
                "Lists: one path per line, '#' comments, no blank lines between entries.");
   std::vector<std::string> images, sparses, intrinsics;
-  std::string image_list, sparse_list, intrinsics_list, checkpoint, output_dir, model, dataset;
+  std::string image_list, sparse_list, intrinsics_list, checkpoint, output_dir, model, dataset, root;
   bool ply = false, synthetic = false, write_npy = false;
   std::vector<double> color_range;
   f.add_strings("--image", "RGB PNG file(s)", &images, {});
@@ -108,6 +81,7 @@ int run(const std::vector<std::string>& args) {
   f.add_string("--image_list", "text file with one image path per line", &image_list, "");
   f.add_string("--sparse_depth_list", "text file with one sparse depth path per line", &sparse_list, "");
   f.add_string("--intrinsics_list", "text file with one intrinsics path per line", &intrinsics_list, "");
+  f.add_string("--root", data::kRootFlagHelp, &root, "");
   f.add_string("--checkpoint", "trained or imported .mondi checkpoint", &checkpoint, "");
   f.add_string("--output_dir", "folder for the outputs", &output_dir, "", true);
   f.add_bool("--ply", "also write a coloured point cloud per image", &ply, false);
@@ -119,9 +93,9 @@ int run(const std::vector<std::string>& args) {
   f.add_string("--dataset", "with --synthetic_weights: void | kitti", &dataset, "void");
   if (!f.parse(args)) return f.exit_code();
 
-  if (!image_list.empty()) images = read_list(image_list);
-  if (!sparse_list.empty()) sparses = read_list(sparse_list);
-  if (!intrinsics_list.empty()) intrinsics = read_list(intrinsics_list);
+  if (!image_list.empty()) images = data::read_path_list(image_list, root).paths;
+  if (!sparse_list.empty()) sparses = data::read_path_list(sparse_list, root).paths;
+  if (!intrinsics_list.empty()) intrinsics = data::read_path_list(intrinsics_list, root).paths;
   if (images.empty()) throw std::invalid_argument("--image or --image_list is required");
   if (sparses.size() != images.size())
     throw std::invalid_argument("--sparse_depth: " + std::to_string(sparses.size()) + " files for " +
@@ -144,7 +118,7 @@ int run(const std::vector<std::string>& args) {
   } else {
     throw std::invalid_argument("--checkpoint is required (or --synthetic_weights for testing)");
   }
-  const std::vector<fs::path> stems = output_stems(images);
+  const std::vector<std::string> stems = data::frame_stems(images, "--image");
   fs::create_directories(output_dir);
   remove_stale_temps(output_dir);
   std::printf("model %s (%lld parameters), %zu image(s)\n", net->config().name.c_str(),

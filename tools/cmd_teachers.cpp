@@ -9,13 +9,13 @@
 #include <string>
 #include <vector>
 
-#include "engine/file_writer.h"
 #include "engine/autograd.h"
+#include "engine/file_writer.h"
+#include "engine/process_group.h"
+#include "engine/sample_tree.h"
 #include "model/depth_net_io.h"
 #include "model/teachers/teacher.h"
 #include "model/teachers/teacher_output.h"
-#include "engine/process_group.h"
-#include "engine/sample_tree.h"
 #include "tools/command.h"
 #include "tools/flags.h"
 #include "train/data/formats.h"
@@ -86,7 +86,8 @@ int run(const std::vector<std::string>& args) {
                "Methods: nearest, ip_basic, ip_basic_vio, geodesic, harmonic, or all. Training triplets (image width 3W)\n"
                "use the centre frame. Outputs: <output_path>/<method>/<sparse path relative to the lists' common folder,\n"
                "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).\n"
-               "List entries (and --output_path) are relative to --root, like the input lists.\n"
+               "List entries are relative to the dataset root (--root, or found from the sparse depth list as for every\n"
+               "command), and so are a relative --output_path and the written list entries.\n"
                "--checkpoint adds a trained model of this project (mondi train) as one more teacher, named\n"
                "--checkpoint_name; it needs --image_path and --intrinsics_path.\n"
                "Under mpirun -np P the frames are split over the processes; the files are those one process writes.");
@@ -99,7 +100,7 @@ int run(const std::vector<std::string>& args) {
   f.add_string("--intrinsics_path", "list of K files (.npy or .txt); optional, checked when given", &K_list, "");
   f.add_string("--output_path", "folder for the teacher outputs", &out_dir, "");
   f.add_string("--output_list_prefix", "write lists as <prefix>-<method>.txt", &list_prefix, "");
-  f.add_string("--root", "folder that relative paths in the lists resolve against (default: cwd)", &root, "");
+  f.add_string("--root", data::kRootFlagHelp, &root, "");
   f.add_bool("--skip_existing", "keep output files that already exist (resume an interrupted run)", &skip_existing, false);
   f.add_strings("--check", "teacher lists to validate against --sparse_depth_path instead of generating", &check, {});
   f.add_bool("--mask", "with --check: mask NaN/inf/negative pixels (report them) instead of rejecting the map", &mask,
@@ -170,7 +171,7 @@ int run(const std::vector<std::string>& args) {
   for (std::size_t i = 0; i < sparse.size(); ++i)
     for (auto* t : run_list) {
       const std::string entry = (fs::path(out_dir) / t->name / rel[i]).string();
-      const std::string out = data::resolve_path(root, entry);
+      const std::string out = data::resolve_path(sparse.root, entry);
       written[t->name].push_back(entry);
       outputs[i].push_back(out);
       const std::string folder = fs::path(out).parent_path().string();
@@ -220,7 +221,7 @@ int run(const std::vector<std::string>& args) {
   pg.barrier();  // every frame of every process is on disk
   if (pg.rank() != 0) return 0;
   for (auto* t : run_list) {
-    std::string lf = list_prefix.empty() ? data::resolve_path(root, (fs::path(out_dir) / (t->name + ".txt")).string())
+    std::string lf = list_prefix.empty() ? data::resolve_path(sparse.root, (fs::path(out_dir) / (t->name + ".txt")).string())
                                          : list_prefix + "-" + t->name + ".txt";
     if (fs::path(lf).has_parent_path()) fs::create_directories(fs::path(lf).parent_path());
     data::write_path_list(lf, written[t->name]);

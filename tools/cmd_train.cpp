@@ -106,8 +106,8 @@ void add_data_flags(cli::Flags& f, train::TrainConfig& c, Unbound& u) {
   f.add_string("--train_focal_length_baseline0_path", "list of [f, B] .npy files (stereo)", &s0.focal_length_baseline, "");
   f.add_string("--train_focal_length_baseline1_path", "right-camera [f, B] list", &s1.focal_length_baseline, "");
   f.add_string("--train_pose0_path", "list of true relative-pose files (synthetic data, for --use_given_pose)", &s0.pose, "");
-  f.add_string("--data_root", "folder relative list entries resolve against (default: current folder)",
-               &c.train_data.root, "");
+  f.add_string("--root", data::kRootFlagHelp, &c.train_data.root, "");
+  f.add_string("--data_root", "the same as --root (its earlier name)", &c.train_data.root, "");
   f.add_string("--val_image_path", "validation image list (single frames)", &u.val.stream0.image, "");
   f.add_string("--val_sparse_depth_path", "validation sparse depth list", &u.val.stream0.sparse_depth, "");
   f.add_string("--val_intrinsics_path", "validation K list", &u.val.stream0.intrinsics, "");

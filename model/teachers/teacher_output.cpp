@@ -7,8 +7,8 @@
 #include <set>
 #include <stdexcept>
 
-#include "engine/npy.h"
 #include "engine/image_file.h"
+#include "engine/npy.h"
 #include "engine/png.h"
 
 namespace mondi::teachers {

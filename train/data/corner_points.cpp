@@ -93,40 +93,50 @@ std::vector<int64_t> take_spaced(const std::vector<int64_t>& candidates, int64_t
   return kept;
 }
 
-Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, int n_points, int min_distance) {
+std::vector<int64_t> corner_point_order(const Tensor& image, const Tensor& depth, const CornerOptions& o,
+                                        int64_t max_n) {
   if (image.rank() != 3 || image.dim(2) != 3 || depth.rank() != 2 || image.dim(0) != depth.dim(0) ||
       image.dim(1) != depth.dim(1))
-    throw std::invalid_argument("corner_sparse_depth: expected image [H][W][3] and depth [H][W], got " +
+    throw std::invalid_argument("corner sampler: expected image [H][W][3] and depth [H][W], got " +
                                 shape_str(image.shape()) + " and " + shape_str(depth.shape()));
-  if (n_points < 0 || min_distance < 0) throw std::invalid_argument("corner_sparse_depth: negative n_points/min_distance");
+  if (o.n_points < 0 || o.min_distance < 0 || max_n < 0 || !(o.max_depth >= 0))
+    throw std::invalid_argument("corner sampler: negative n_points, min_distance, count or max_depth");
   const int64_t H = image.dim(0), W = image.dim(1), N = H * W;
-  Tensor z = depth.to(DType::F32);
-  const float* d = z.data<float>();
-  const std::vector<double> score = shi_tomasi_response(image.to(DType::F32), CornerWindow::Binomial5);
-  const std::vector<int64_t> corners = corner_peaks(score, z, 0.0);
+  Tensor z = depth.to(DType::F32).clone();
+  float* d = z.data<float>();
   int64_t n_valid = 0;
-  for (int64_t i = 0; i < N; ++i) n_valid += d[i] > 0;
-  const int64_t want = std::min<int64_t>(n_points, n_valid);
-
-  Tensor out = Tensor::zeros({H, W});
-  float* o = out.data<float>();
-  std::vector<char> used(std::size_t(N), 0);
-  int64_t taken = 0;
-  for (int64_t i : take_spaced(corners, H, W, min_distance, want)) o[i] = d[i], used[std::size_t(i)] = 1, ++taken;
-  if (taken < want) {  // top up: unused corners first, then any other valid pixel, by score
-    std::vector<char> is_corner(std::size_t(N), 0);
-    for (int64_t i : corners) is_corner[std::size_t(i)] = 1;
-    std::vector<int64_t> fill, rest;
-    for (int64_t i : corners)
-      if (!used[std::size_t(i)]) fill.push_back(i);
-    for (int64_t i = 0; i < N; ++i)
-      if (d[i] > 0 && !is_corner[std::size_t(i)]) rest.push_back(i);
-    std::sort(rest.begin(), rest.end(), [&](int64_t a, int64_t b) {
-      return score[std::size_t(a)] != score[std::size_t(b)] ? score[std::size_t(a)] > score[std::size_t(b)] : a < b;
-    });
-    fill.insert(fill.end(), rest.begin(), rest.end());
-    for (std::size_t k = 0; k < fill.size() && taken < want; ++k) o[fill[k]] = d[fill[k]], ++taken;
+  for (int64_t i = 0; i < N; ++i) {
+    if (!(d[i] > 0) || (o.max_depth > 0 && d[i] > o.max_depth)) d[i] = 0;
+    n_valid += d[i] > 0;
   }
+  const std::vector<double> score = shi_tomasi_response(image.to(DType::F32), o.window);
+  // Box5 has no response at the border; only a positive response counts as a corner there.
+  const std::vector<int64_t> corners = corner_peaks(score, z, o.window == CornerWindow::Box5 ? 1e-9 : 0.0);
+  const int64_t want = std::min<int64_t>(max_n, n_valid);
+  std::vector<int64_t> order = take_spaced(corners, H, W, o.min_distance, want);
+  if (!o.top_up || int64_t(order.size()) >= want) return order;
+  std::vector<char> used(std::size_t(N), 0), is_corner(std::size_t(N), 0);
+  for (int64_t i : order) used[std::size_t(i)] = 1;
+  for (int64_t i : corners) is_corner[std::size_t(i)] = 1;
+  for (int64_t i : corners)
+    if (!used[std::size_t(i)]) order.push_back(i);
+  std::vector<int64_t> rest;
+  for (int64_t i = 0; i < N; ++i)
+    if (d[i] > 0 && !is_corner[std::size_t(i)]) rest.push_back(i);
+  std::sort(rest.begin(), rest.end(), [&](int64_t a, int64_t b) {
+    return score[std::size_t(a)] != score[std::size_t(b)] ? score[std::size_t(a)] > score[std::size_t(b)] : a < b;
+  });
+  order.insert(order.end(), rest.begin(), rest.end());
+  order.resize(std::size_t(want));
+  return order;
+}
+
+Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, const CornerOptions& o) {
+  const std::vector<int64_t> order = corner_point_order(image, depth, o, o.n_points);
+  Tensor z = depth.to(DType::F32);
+  Tensor out = Tensor::zeros({image.dim(0), image.dim(1)});
+  float* dst = out.data<float>();
+  for (int64_t i : order) dst[i] = z.data<float>()[i];
   return out;
 }
 

@@ -6,7 +6,8 @@
 // with central-difference gradients of the grey image 0.299R + 0.587G + 0.114B. Candidates are 3×3
 // local maxima with λ_min > 0 and valid depth, taken greedily by decreasing score (ties: lower pixel
 // index) at least `min_distance` px apart; if that leaves fewer than n points, the remaining
-// candidates (then any valid pixels, by score) fill up to n. Deterministic.
+// candidates (then any valid pixels, by score) fill up to n. Deterministic. The variants (unweighted
+// window, no top-up) and a depth cap are options of the one sampler below.
 #include <cstdint>
 #include <vector>
 
@@ -14,7 +15,7 @@
 
 namespace mondi::data {
 
-// The building blocks, shared with eval::simulate_corner_sparse.
+// The building blocks.
 // Shi–Tomasi λ_min per pixel of image [H][W][3] (0..255). Binomial5: the weighted window above, clipped
 // at the border; Box5: the unweighted 5×5 sum, 0 within 2 px of the border.
 enum class CornerWindow { Binomial5, Box5 };
@@ -27,8 +28,25 @@ std::vector<int64_t> corner_peaks(const std::vector<double>& response, const Ten
 std::vector<int64_t> take_spaced(const std::vector<int64_t>& candidates, int64_t H, int64_t W, int min_distance,
                                  int64_t max_n);
 
-// image [H][W][3] 0..255, depth [H][W] metres; returns [H][W] with exactly
-// min(n_points, #valid pixels) non-zero entries holding the depth there.
-Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, int n_points, int min_distance = 4);
+// The one corner sampler of the project (import-rgbd, simulate-sparse --pattern corners, the tests).
+struct CornerOptions {
+  int n_points = 0;
+  int min_distance = 4;                           // px between kept corners (Euclidean)
+  CornerWindow window = CornerWindow::Binomial5;  // Box5: the unweighted 5×5 window, no response at the border
+  bool top_up = true;                             // fill up to n_points when the image has too few spaced corners
+  double max_depth = 8.0;  // m; pixels beyond it are never sampled (0 = no cap): the VOID student predicts ≤ 8 m
+                           // and an RGB-D camera's far returns are mostly flying pixels
+};
+
+// The sampler's ranking: spaced corners in the greedy order, then (top_up) the unused corners and the
+// other valid pixels by decreasing response; at most `max_n` entries. Selecting k points keeps the first
+// k of it, so the selection for k is a subset of the selection for any larger count (nested subsets).
+std::vector<int64_t> corner_point_order(const Tensor& image, const Tensor& depth, const CornerOptions& options,
+                                        int64_t max_n);
+
+// image [H][W][3] 0..255, depth [H][W] metres; returns [H][W] holding the depth at the first
+// options.n_points pixels of corner_point_order (with top_up that is min(n_points, #valid pixels within
+// max_depth) of them) and 0 elsewhere.
+Tensor corner_sparse_depth(const Tensor& image, const Tensor& depth, const CornerOptions& options);
 
 }  // namespace mondi::data

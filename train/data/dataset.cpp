@@ -66,11 +66,12 @@ DatasetConfig kitti_reference_val(const std::string& root, const std::vector<std
 }
 
 Dataset::Lists Dataset::read_stream(const StreamLists& s, const char* name) {
+  const Entries entries = config_.check_files_exist ? Entries::MustExist : Entries::MayBeMissing;
   auto req = [&](const std::string& f, const char* what) {
     if (f.empty()) throw std::runtime_error(std::string("dataset ") + name + ": no " + what + " list given");
-    return read_path_list(f, config_.root);
+    return read_path_list(f, config_.root, entries);
   };
-  auto opt = [&](const std::string& f) { return f.empty() ? PathList{} : read_path_list(f, config_.root); };
+  auto opt = [&](const std::string& f) { return f.empty() ? PathList{} : read_path_list(f, config_.root, entries); };
   Lists l;
   l.image = req(s.image, "image");
   l.sparse_depth = req(s.sparse_depth, "sparse depth");
@@ -79,7 +80,7 @@ Dataset::Lists Dataset::read_stream(const StreamLists& s, const char* name) {
   l.validity_map = config_.load_validity_maps ? req(s.validity_map, "validity map") : PathList{};
   l.focal_length_baseline = opt(s.focal_length_baseline);
   l.pose = opt(s.pose);
-  for (const auto& t : s.teachers) l.teachers.push_back(read_path_list(t, config_.root));
+  for (const auto& t : s.teachers) l.teachers.push_back(read_path_list(t, config_.root, entries));
   for (const PathList* p : {&l.sparse_depth, &l.intrinsics, &l.ground_truth, &l.validity_map,
                             &l.focal_length_baseline, &l.pose})
     if (!p->file.empty()) check_aligned(l.image, *p);
@@ -101,17 +102,6 @@ Dataset::Dataset(DatasetConfig config) : config_(std::move(config)) {
   }
   index_.resize(streams_[0].image.size());
   for (std::size_t i = 0; i < index_.size(); ++i) index_[i] = int64_t(i);
-  if (config_.check_files_exist) {
-    for (const auto& l : streams_) {
-      std::vector<const PathList*> all = {&l.image, &l.sparse_depth, &l.intrinsics, &l.ground_truth,
-                                          &l.validity_map, &l.focal_length_baseline, &l.pose};
-      for (const auto& t : l.teachers) all.push_back(&t);
-      for (const PathList* p : all)
-        for (std::size_t i = 0; i < p->size(); ++i)
-          if (!std::filesystem::exists(p->paths[i]))
-            throw std::runtime_error(p->where(i) + ": file not found: " + p->paths[i]);
-    }
-  }
 }
 
 std::string Dataset::defect(int64_t i, int stream) const {

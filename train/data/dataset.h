@@ -21,7 +21,7 @@ struct StreamLists {  // list files of one camera; empty = not given
 struct DatasetConfig {
   StreamLists stream0;                 // VOID, or KITTI left (image_02)
   std::optional<StreamLists> stream1;  // KITTI right (image_03): enables stereo and the L/R swap
-  std::string root;                    // relative paths in the lists resolve against this ("" = cwd)
+  std::string root;                    // relative list entries resolve against this ("": found per list, path_list.h)
   bool triplets = true;                // image lists hold [t-δ | t | t+δ]; false for single frames
   bool load_validity_maps = false;     // reference: v = 1[z > 0]; true reads the validity-map list
   bool check_files_exist = true;       // stat every listed file up front (errors name list and line)

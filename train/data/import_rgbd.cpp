@@ -9,11 +9,12 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
-#include "engine/png.h"
 #include "engine/image_file.h"
+#include "engine/png.h"
 #include "train/data/corner_points.h"
 #include "train/data/path_list.h"
 
@@ -136,7 +137,7 @@ RgbdSequence scan_tum(const fs::path& dir, const ImportOptions& o) {
 RgbdSequence scan_numbered(const fs::path& dir, bool sun3d) {
   RgbdSequence s;
   s.format = sun3d ? "sun3d" : "plain";
-  const std::regex pat = sun3d ? std::regex(R"(frame-(\d+)\.color\.png)") : std::regex(R"((\d+)\.png)");
+  const std::regex pat = sun3d ? std::regex(R"(frame-(\d+)\.color\.png)") : std::regex(R"((\d+)\.(png|ppm))");
   for (const auto& e : fs::directory_iterator(dir)) {
     std::smatch m;
     const std::string fn = e.path().filename().string();
@@ -146,6 +147,8 @@ RgbdSequence scan_numbered(const fs::path& dir, bool sun3d) {
     f.name = sun3d ? "frame-" + m[1].str() : m[1].str();
     f.color = e.path().string();
     f.depth = (dir / (sun3d ? f.name + ".depth.png" : f.name + "_depth.png")).string();
+    if (!sun3d && !fs::exists(f.depth) && fs::exists(dir / (f.name + "_depth.pgm")))
+      f.depth = (dir / (f.name + "_depth.pgm")).string();
     if (!fs::exists(f.depth)) throw import_error(f.color + ": no matching depth image " + f.depth);
     const std::string pose = (dir / (f.name + ".pose.txt")).string();
     if (sun3d && fs::exists(pose)) {
@@ -195,7 +198,7 @@ RgbdSequence scan_rgbd_folder(const ImportOptions& o) {
     for (const auto& e : fs::directory_iterator(dir)) {
       const std::string fn = e.path().filename().string();
       has_sun3d |= std::regex_match(fn, std::regex(R"(frame-\d+\.color\.png)"));
-      has_plain |= std::regex_match(fn, std::regex(R"(\d+_depth\.png)"));
+      has_plain |= std::regex_match(fn, std::regex(R"(\d+_depth\.(png|pgm))"));
     }
     fmt = fs::exists(dir / "rgb.txt") && fs::exists(dir / "depth.txt") ? "tum"
           : has_sun3d                                                   ? "sun3d"
@@ -227,8 +230,14 @@ ImportResult import_rgbd(const ImportOptions& o) {
   if (o.n_points < 0) throw import_error("--n_points must be >= 0");
   if (o.n_points == 0 && !(o.density > 0 && o.density <= 1))
     throw import_error("--density must be in (0, 1] (got " + std::to_string(o.density) + ")");
-  if (!(o.max_point_depth >= 0) || !std::isfinite(o.max_point_depth))
-    throw import_error("--max_point_depth must be >= 0 (got " + std::to_string(o.max_point_depth) + ")");
+  if (!(o.corners.max_depth >= 0) || !std::isfinite(o.corners.max_depth))
+    throw import_error("--max_point_depth must be >= 0 (got " + std::to_string(o.corners.max_depth) + ")");
+  for (int k : o.nested_points)
+    if (k < 1 || (o.n_points > 0 && k >= o.n_points))
+      throw import_error("--nested_points: " + std::to_string(k) + " must be at least 1 and below --n_points (" +
+                         std::to_string(o.n_points) + ")");
+  if (std::set<int>(o.nested_points.begin(), o.nested_points.end()).size() != o.nested_points.size())
+    throw import_error("--nested_points: a count is given twice");
   if (!(o.depth_scale >= 0) || !std::isfinite(o.depth_scale))
     throw import_error("--depth_scale must be > 0, or 0 for the layout's default (got " + std::to_string(o.depth_scale) + ")");
   if (o.singles != "unpaired" && o.singles != "all" && o.singles != "none")
@@ -245,6 +254,9 @@ ImportResult import_rgbd(const ImportOptions& o) {
   const fs::path root(o.output), base = root / "data" / name;
   for (const char* sub : {"image", "image_single", "sparse_depth", "validity_map", "ground_truth", "pose"})
     fs::create_directories(base / sub);
+  auto sparse_dir = [&](int k) { return base / ("sparse_depth_" + std::to_string(k)); };
+  auto validity_dir = [&](int k) { return base / ("validity_map_" + std::to_string(k)); };
+  for (int k : o.nested_points) fs::create_directories(sparse_dir(k)), fs::create_directories(validity_dir(k));
   write_intrinsics_npy((base / "K.npy").string(), seq.K);
   write_intrinsics_txt((base / "K.txt").string(), seq.K);
 
@@ -252,6 +264,7 @@ ImportResult import_rgbd(const ImportOptions& o) {
   for (std::size_t i = 0; i < seq.frames.size(); ++i) by_id[seq.frames[i].id] = i;
 
   std::vector<std::string> tr_img, tr_sz, tr_val, tr_gt, tr_K, tr_pose, te_img, te_sz, te_val, te_gt, te_K;
+  std::map<int, std::vector<std::string>> tr_nested_sz, tr_nested_val, te_nested_sz, te_nested_val;
   bool all_triplets_posed = true;
   int64_t H = -1, W = -1;
   std::vector<double> frame_medians;
@@ -266,22 +279,37 @@ ImportResult import_rgbd(const ImportOptions& o) {
       throw import_error(f.color + ": frame size differs from the first frame of the sequence");
     const int n = o.n_points > 0 ? o.n_points : int(std::lround(o.density * double(H * W)));
     frame_medians.push_back(median_valid(gt));
-    Tensor sample_from = gt;
-    if (o.max_point_depth > 0) {  // a depth camera's far returns (ceilings, windows) are not points to trust
-      sample_from = gt.clone();
-      float* g = sample_from.data<float>();
-      for (int64_t k = 0; k < sample_from.numel(); ++k)
-        if (g[k] > o.max_point_depth) g[k] = 0;
-    }
-    Tensor sparse = corner_sparse_depth(image, sample_from, n, o.min_distance);
-    int64_t points = 0;
-    for (double v : sparse.to_vector()) points += v > 0;
+    for (int k : o.nested_points)
+      if (k >= n)
+        throw import_error("--nested_points: " + std::to_string(k) + " is not below the " + std::to_string(n) +
+                           " points per frame of " + f.color);
+    const std::vector<int64_t> order = corner_point_order(image, gt, o.corners, n);
+    // The depth at the first k pixels of the ranking.
+    auto sparse_of = [&](std::size_t k) {
+      Tensor sp = Tensor::zeros({H, W});
+      for (std::size_t j = 0; j < std::min(k, order.size()); ++j)
+        sp.data<float>()[order[j]] = gt.data<float>()[order[j]];
+      return sp;
+    };
+    const int64_t points = int64_t(order.size());
     if (points == 0) ++res.n_frames_without_points;
     res.n_points_total += points;
     const std::string fn = f.name + ".png";
+    const Tensor sparse = sparse_of(order.size());
     write_depth((base / "sparse_depth" / fn).string(), sparse);
     write_validity((base / "validity_map" / fn).string(), validity_from_depth(sparse));
     write_depth((base / "ground_truth" / fn).string(), gt);
+    for (int k : o.nested_points) {
+      const Tensor sk = sparse_of(std::size_t(k));
+      write_depth((sparse_dir(k) / fn).string(), sk);
+      write_validity((validity_dir(k) / fn).string(), validity_from_depth(sk));
+    }
+    auto add_nested = [&](std::map<int, std::vector<std::string>>& sz, std::map<int, std::vector<std::string>>& val) {
+      for (int k : o.nested_points) {
+        sz[k].push_back(rel(sparse_dir(k) / fn, root));
+        val[k].push_back(rel(validity_dir(k) / fn, root));
+      }
+    };
 
     auto prev = by_id.find(f.id - o.delta), next = by_id.find(f.id + o.delta);
     const bool triplet = prev != by_id.end() && next != by_id.end();
@@ -294,6 +322,7 @@ ImportResult import_rgbd(const ImportOptions& o) {
       tr_val.push_back(rel(base / "validity_map" / fn, root));
       tr_gt.push_back(rel(base / "ground_truth" / fn, root));
       tr_K.push_back(rel(base / "K.npy", root));
+      add_nested(tr_nested_sz, tr_nested_val);
       if (f.has_pose && fp.has_pose && fn_.has_pose) {
         RelativePoses p;
         p.to_prev = mat4_mul(mat4_rigid_inverse(fp.camera_to_world), f.camera_to_world);
@@ -312,6 +341,7 @@ ImportResult import_rgbd(const ImportOptions& o) {
       te_val.push_back(rel(base / "validity_map" / fn, root));
       te_gt.push_back(rel(base / "ground_truth" / fn, root));
       te_K.push_back(rel(base / "K.npy", root));
+      add_nested(te_nested_sz, te_nested_val);
       ++res.n_singles;
     }
   }
@@ -342,6 +372,11 @@ ImportResult import_rgbd(const ImportOptions& o) {
   if (res.wrote_poses) list("train_pose.txt", tr_pose);
   list("test_image.txt", te_img), list("test_sparse_depth.txt", te_sz), list("test_validity_map.txt", te_val);
   list("test_ground_truth.txt", te_gt), list("test_intrinsics.txt", te_K);
+  for (int k : o.nested_points) {
+    const std::string ks = "_" + std::to_string(k) + ".txt";
+    list("train_sparse_depth" + ks, tr_nested_sz[k]), list("train_validity_map" + ks, tr_nested_val[k]);
+    list("test_sparse_depth" + ks, te_nested_sz[k]), list("test_validity_map" + ks, te_nested_val[k]);
+  }
   return res;
 }
 

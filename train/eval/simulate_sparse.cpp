@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "engine/rng.h"
-#include "train/data/corner_points.h"
 
 namespace mondi::eval {
 
@@ -18,22 +17,6 @@ void check_depth(const Tensor& depth, const char* what) {
     throw std::invalid_argument(std::string(what) + ": depth must be a [H][W] map");
 }
 }  // namespace
-
-Tensor simulate_corner_sparse(const Tensor& image, const Tensor& depth, int n_points, int min_distance) {
-  check_depth(depth, "simulate_corner_sparse");
-  const int H = int(depth.dim(0)), W = int(depth.dim(1));
-  if (!image.defined() || image.rank() != 3 || image.dim(0) != H || image.dim(1) != W || image.dim(2) != 3)
-    throw std::invalid_argument("simulate_corner_sparse: image must be [H][W][3] like the depth");
-  if (n_points < 1 || min_distance < 1)
-    throw std::invalid_argument("simulate_corner_sparse: n_points and min_distance must be >= 1");
-  const std::vector<double> resp = data::shi_tomasi_response(image, data::CornerWindow::Box5);
-  const std::vector<int64_t> peaks = data::corner_peaks(resp, depth, 1e-9);
-  const std::vector<double> d = depth.to_vector();
-  Tensor out = Tensor::zeros({H, W});
-  float* o = out.data<float>();
-  for (int64_t i : data::take_spaced(peaks, H, W, min_distance, n_points)) o[i] = float(d[std::size_t(i)]);
-  return out;
-}
 
 Tensor simulate_lidar_sparse(const Tensor& depth, int n_lines, double top_fraction, double keep, uint64_t seed) {
   check_depth(depth, "simulate_lidar_sparse");

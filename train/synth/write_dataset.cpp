@@ -100,14 +100,16 @@ fs::path ensure_parent(const fs::path& p) {
   return p;
 }
 
-// Index-aligned list files, filled per sample (any order) and written at the end.
+// Index-aligned list files, filled per sample (any order) and written at the end; entries relative to
+// the dataset root, as the reference's lists are relative to its repository root.
 class Lists {
  public:
+  explicit Lists(fs::path root) : root_(std::move(root)) {}
   void set(const fs::path& list, int n, int i, const fs::path& entry) {
     std::lock_guard<std::mutex> lock(mu_);
     auto& v = lists_[list];
     v.resize(size_t(n));
-    v[size_t(i)] = entry.string();
+    v[size_t(i)] = entry.lexically_relative(root_).generic_string();
   }
   void write() const {
     for (const auto& [path, entries] : lists_) {
@@ -118,6 +120,7 @@ class Lists {
   }
 
  private:
+  fs::path root_;
   std::mutex mu_;
   std::map<fs::path, std::vector<std::string>> lists_;
 };
@@ -270,7 +273,7 @@ std::string options_text(const SynthOptions& o, const fs::path& root) {
       << "\nmax_depth " << o.lidar.max_depth << "\n";
   }
   s << "preview " << o.preview << "\nsamples_per_sequence " << o.samples_per_sequence << "\nantialias " << (o.antialias ? 1 : 0)
-    << "\nlist paths: absolute\n";
+    << "\nlist paths: relative to the root\n";
   return s.str();
 }
 
@@ -374,7 +377,7 @@ void write_synth_dataset(const SynthOptions& in) {
   fs::path root = fs::absolute(o.output_path).lexically_normal();
   fs::create_directories(root);
   write_text(root / "synth_info.txt", options_text(o, root));
-  Lists lists;
+  Lists lists(root);
   using Clock = std::chrono::steady_clock;
   for (Split split : {Split::Train, Split::Val, Split::Test}) {
     const int n = split_size(o, split);

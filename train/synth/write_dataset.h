@@ -2,7 +2,9 @@
 // The synthetic datasets (`mondi synth`): VOID-like indoor sequences or KITTI-like street drives
 // written in the reference layouts (docs/reference-behaviour.md §VOID layout, §KITTI layout), with the true relative poses as an extra.
 //
-// Output under <root> = absolute(output_path); every list line is an ABSOLUTE path.
+// Output under <root> = output_path; every list line is relative to <root> (as the reference's lists are
+// relative to its repository root), so the dataset can be moved; commands find <root> from a list's
+// folder (train/data/path_list.h).
 // VOID mode (d = each requested point count):
 //   data/void_synth/data/<split>_room_<j>/image/<f>.png          train: [t-δ | t | t+δ] (W·3 wide), val/test: frame t
 //   data/void_synth/data/<split>_room_<j>/ground_truth/<f>.png   16-bit, metres·256
