@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -146,6 +147,7 @@ TEST_CASE("import-lidar raw layout: hand-computed pixels and quantised depths, z
   CHECK(r.layout == "raw");
   CHECK(r.n_frames == 1);
   CHECK(r.n_sparse_points == 2);
+  CHECK(r.n_frames_without_points == 0);
   const Image16 s = png16(out / kDrive / "proj_depth/velodyne_raw/image_02/0000000000.png");
   REQUIRE(s.H == kH);
   REQUIRE(s.W == kW);
@@ -182,7 +184,7 @@ TEST_CASE("import-lidar raw layout: hand-computed pixels and quantised depths, z
   SUBCASE("--max_depth 7 drops B and F") {
     LidarImportOptions o = options(date, t / "out_max");
     o.max_depth = 7;
-    import_lidar(o);
+    CHECK(import_lidar(o).n_frames_without_points == 0);
     const Image16 m = png16(t / "out_max" / kDrive / "proj_depth/velodyne_raw/image_02/0000000000.png");
     CHECK(at(m, 4, 7) == 1280);
     CHECK(nonzero(m) == 1);
@@ -194,6 +196,11 @@ TEST_CASE("import-lidar raw layout: hand-computed pixels and quantised depths, z
     const Image16 m = png16(t / "out_cam3" / kDrive / "proj_depth/velodyne_raw/image_03/0000000000.png");
     CHECK(at(m, 4, 5) == 1280);
     CHECK(fs::exists(t / "out_cam3" / kDrive / "image_03/0000000000.png"));
+  }
+  SUBCASE("--min_depth 11 leaves the scan without points: counted") {
+    LidarImportOptions o = options(date, t / "out_empty");
+    o.min_depth = 11;
+    CHECK(import_lidar(o).n_frames_without_points == 1);
   }
   SUBCASE("--input may be the drive folder itself") {
     import_lidar(options(date / kDrive, t / "out_drive"));

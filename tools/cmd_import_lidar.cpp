@@ -84,6 +84,9 @@ int run(const std::vector<std::string>& args) {
     std::fprintf(stderr, "mondi %s%s\n", what.rfind("import-lidar: ", 0) == 0 ? "" : "import-lidar: ", what.c_str());
     return 1;
   }
+  if (r.n_frames_without_points > 0)
+    std::fprintf(stderr, "mondi import-lidar: warning: %lld frame(s) got no sparse point (check the calibration and --camera)\n",
+                 (long long)r.n_frames_without_points);
   if (!quiet) {
     const double n = double(r.n_frames);
     std::printf("import-lidar: %s layout, %lld sequence(s), %lld frames, camera %d -> %s\n", r.layout.c_str(),

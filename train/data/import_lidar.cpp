@@ -1,6 +1,7 @@
 #include "train/data/import_lidar.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -167,8 +168,8 @@ std::vector<LidarPoint> read_velodyne_bin(const std::string& path) {
     throw FormatError(path, "size " + std::to_string(bytes.size()) +
                                 " bytes is not a multiple of 16 (a point is 4 float32: x, y, z, reflectance)");
   std::vector<LidarPoint> pts(bytes.size() / 16);
-  static_assert(sizeof(LidarPoint) == 16);
-  if (!pts.empty()) std::memcpy(pts.data(), bytes.data(), bytes.size());  // little-endian host (x86-64, aarch64)
+  static_assert(sizeof(LidarPoint) == 16 && std::endian::native == std::endian::little);
+  if (!pts.empty()) std::memcpy(pts.data(), bytes.data(), bytes.size());
   for (std::size_t i = 0; i < pts.size(); ++i)
     if (!std::isfinite(pts[i].x) || !std::isfinite(pts[i].y) || !std::isfinite(pts[i].z))
       throw FormatError(path, "point " + std::to_string(i) + " (byte " + std::to_string(16 * i) +
@@ -360,6 +361,7 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
       l_img.push_back(rel + cam + "/" + fn);
       l_sz.push_back(rel + "proj_depth/velodyne_raw/" + cam + "/" + fn);
       res.n_sparse_points += sparse.count();
+      if (sparse.count() == 0) ++res.n_frames_without_points;
       if (want_gt) {
         write_depth((base / "proj_depth" / "groundtruth" / cam / fn).string(), gt.tensor());
         l_gt.push_back(rel + "proj_depth/groundtruth/" + cam + "/" + fn);

@@ -46,6 +46,7 @@ struct LidarImportOptions {
 struct LidarImportResult {
   std::string layout;  // raw | object
   int64_t n_frames = 0, n_sequences = 0, n_sparse_points = 0, n_ground_truth_points = 0;
+  int64_t n_frames_without_points = 0;  // sparse maps with no point (mondi train refuses such samples)
   std::vector<std::string> lists;  // list files written
 };
 
