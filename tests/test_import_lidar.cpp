@@ -417,6 +417,9 @@ TEST_CASE("import-lidar hostile input: clear errors naming the file (and key), n
       {"0000000001.png is 12x7", "the drive's first image is 12x8"});
   raw_error([&](const fs::path& d) { write_text(d / kDrive / "image_02/data/0000000001.png", "\x89PNG\r\n\x1a\nxx"); },
             {"0000000001.png"});
+  raw_error([&](const fs::path& d) {  // a PGM under a .png name: copied unchanged it would be mislabelled
+    write_text(d / kDrive / "image_02/data/0000000001.png", "P5\n12 8\n255\n" + std::string(96, 'a'));
+  }, {"0000000001.png"});
   raw_error([&](const fs::path& d) { fs::remove(d / kDrive / "image_02/data/0000000001.png"); },
             {"0000000001.bin: no camera image", "0000000001.png"});
   raw_error([&](const fs::path& d) { write_text(d / kDrive / "oxts/data/0000000001.txt", "49 8 100\n"); },

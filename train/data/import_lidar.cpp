@@ -148,16 +148,6 @@ void check_options(const LidarImportOptions& o) {
     throw option_error("--sequence must be a folder name without '/' (got '" + o.sequence + "')");
 }
 
-// Image size from a decoded PNG (the decoder checks chunk lengths and CRCs before trusting any size).
-std::pair<int, int> image_size(const std::string& path) {
-  const Image8 im = read_png8(path);
-  return {im.H, im.W};
-}
-
-void copy_file_checked(const std::string& from, const std::string& to) {
-  write_file_atomic(to, read_file_bytes(from, kMaxImageBytes, "png"));
-}
-
 std::string size_str(int64_t H, int64_t W) { return std::to_string(W) + "x" + std::to_string(H); }
 
 }  // namespace
@@ -317,7 +307,10 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
         if (!fs::exists(f.calib)) throw import_error(f.scan + ": no calibration file " + f.calib);
         cal = read_object_calibration(f.calib, o.camera);
       }
-      const auto [H, W] = image_size(f.image);
+      // Decoded from the bytes that are copied: the decoder checks chunk lengths and CRCs before any size.
+      const std::string image_bytes = read_file_bytes(f.image, kMaxImageBytes, "png");
+      const Image8 image = decode_png8(f.image, image_bytes);
+      const int64_t H = image.H, W = image.W;
       if (raw && cal.width > 0 && (H != cal.height || W != cal.width))
         throw import_error(f.image + " is " + size_str(H, W) + " but " + cam_to_cam + " key 'S_rect_0" +
                            std::to_string(o.camera) + "' says " + size_str(cal.height, cal.width));
@@ -356,7 +349,7 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
       }
 
       const std::string fn = f.stem + ".png";
-      copy_file_checked(f.image, (base / cam / fn).string());
+      write_file_atomic((base / cam / fn).string(), image_bytes);
       write_depth((base / "proj_depth" / "velodyne_raw" / cam / fn).string(), sparse.tensor());
       l_img.push_back(rel + cam + "/" + fn);
       l_sz.push_back(rel + "proj_depth/velodyne_raw/" + cam + "/" + fn);
