@@ -91,7 +91,8 @@ std::vector<LidarSequence> scan_raw(const LidarImportOptions& o) {
     }
     std::sort(drives.begin(), drives.end());
     if (drives.empty())
-      throw import_error(o.input + (o.drive.empty() ? ": no <drive>_sync folder" : ": no drive folder '" + o.drive + "' (--drive)"));
+      throw import_error(o.input + (o.drive.empty() ? ": no <drive>_sync folder"
+                                                    : ": no drive folder '" + o.drive + "' (--drive)"));
     for (const auto& d : drives) seqs.push_back(scan_raw_drive(d, o.camera));
   }
   for (const auto& s : seqs)
@@ -245,7 +246,8 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
     throw option_error(o.input + ": --ground_truth accumulate needs the OXTS poses of the raw-data layout; the "
                        "object-benchmark layout has none (use --ground_truth holdout or none)");
   if (!raw && !o.drive.empty()) throw option_error("--drive applies only to the raw-data layout");
-  if (raw && !o.sequence.empty()) throw option_error("--sequence applies only to the object-benchmark layout (raw drives keep their names)");
+  if (raw && !o.sequence.empty())
+    throw option_error("--sequence applies only to the object-benchmark layout (raw drives keep their names)");
   std::vector<LidarSequence> seqs = raw ? scan_raw(o) : std::vector<LidarSequence>{scan_object(o)};
 
   LidarImportResult res;
@@ -262,8 +264,8 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
     fs::create_directories(base / "proj_depth" / "velodyne_raw" / cam);
     if (want_gt) fs::create_directories(base / "proj_depth" / "groundtruth" / cam);
     fs::create_directories(raw ? base / "intrinsics" : base / "intrinsics" / cam);
-    for (const fs::path& d : {base / cam, base / "proj_depth" / "velodyne_raw" / cam, base / "proj_depth" / "groundtruth" / cam,
-                              base / "intrinsics", base / "intrinsics" / cam})
+    for (const fs::path& d : {base / cam, base / "proj_depth" / "velodyne_raw" / cam,
+                              base / "proj_depth" / "groundtruth" / cam, base / "intrinsics", base / "intrinsics" / cam})
       if (fs::is_directory(d)) remove_stale_temps(d.string());
 
     LidarCalibration cal;
@@ -282,15 +284,15 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
           throw import_error(iv.string() + ": file not found; --ground_truth accumulate needs it to move scans "
                              "with the OXTS (IMU) poses");
         imu_to_velo = read_imu_to_velo(iv.string());
-        const LidarFrame& first = seq.frames.front();
-        if (!fs::exists(first.oxts))
-          throw import_error(first.oxts + ": file not found; --ground_truth accumulate needs the OXTS packet of every scan");
-        const double scale = mercator_scale(read_oxts(first.oxts).lat);
+        std::vector<OxtsPacket> packets;
         for (const LidarFrame& f : seq.frames) {
           if (!fs::exists(f.oxts))
-            throw import_error(f.oxts + ": file not found; --ground_truth accumulate needs the OXTS packet of every scan");
-          poses[f.id] = oxts_pose(read_oxts(f.oxts), scale);
+            throw import_error(f.oxts + ": file not found; --ground_truth accumulate needs the OXTS packet of "
+                               "every scan");
+          packets.push_back(read_oxts(f.oxts));
         }
+        const double scale = mercator_scale(packets.front().lat);
+        for (std::size_t i = 0; i < seq.frames.size(); ++i) poses[seq.frames[i].id] = oxts_pose(packets[i], scale);
       }
     }
 

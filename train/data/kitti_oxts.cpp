@@ -28,8 +28,10 @@ OxtsPacket read_oxts(const std::string& path) {
     throw FormatError(path, "an OXTS packet needs at least 6 numbers (lat lon alt roll pitch yaw), found " +
                                 std::to_string(v.size()));
   OxtsPacket p{v[0], v[1], v[2], v[3], v[4], v[5]};
-  if (!(std::abs(p.lat) < 89)) throw FormatError(path, "latitude " + std::to_string(p.lat) + " is not in (-89, 89) degrees");
-  if (!(std::abs(p.lon) <= 180)) throw FormatError(path, "longitude " + std::to_string(p.lon) + " is not in [-180, 180] degrees");
+  if (!(std::abs(p.lat) < 89))
+    throw FormatError(path, "latitude " + std::to_string(p.lat) + " is not in (-89, 89) degrees");
+  if (!(std::abs(p.lon) <= 180))
+    throw FormatError(path, "longitude " + std::to_string(p.lon) + " is not in [-180, 180] degrees");
   return p;
 }
 
