@@ -22,6 +22,7 @@
 
 #include "cli_fixture.h"
 #include "data_fixture.h"
+#include "engine/crc32.h"
 #include "engine/png.h"
 #include "engine/rng.h"
 #include "train/data/formats.h"
@@ -168,8 +169,9 @@ TEST_CASE("import-lidar raw layout: hand-computed pixels and quantised depths, z
   const PathList k = read_path_list((out / "kitti_intrinsics.txt").string());
   REQUIRE(img.size() == 1);
   CHECK(fs::exists(img.paths[0]));
-  CHECK(sz.paths[0] == std::string(kDrive) + "/proj_depth/velodyne_raw/image_02/0000000000.png");
-  CHECK(k.paths[0] == std::string(kDrive) + "/intrinsics/image_02.npy");
+  CHECK(sz.root == out.string());  // found as the folder that holds the list
+  CHECK(sz.paths[0] == (out / kDrive / "proj_depth/velodyne_raw/image_02/0000000000.png").string());
+  CHECK(k.paths[0] == (out / kDrive / "intrinsics/image_02.npy").string());
   CHECK(!fs::exists(out / "kitti_ground_truth.txt"));
 
   SUBCASE("--min_depth 6 drops A, so F fills the pixel") {
@@ -222,7 +224,8 @@ TEST_CASE("import-lidar object layout: per-frame calibration with R0_rect applie
   CHECK(at(s, 5, 6) == 2560);
   CHECK(nonzero(s) == 3);
   CHECK(read_intrinsics((out / "training/intrinsics/image_02/000000.npy").string()) == Mat3{10, 0, 6, 0, 10, 4, 0, 0, 1});
-  CHECK(read_path_list((out / "kitti_intrinsics.txt").string()).paths[0] == "training/intrinsics/image_02/000000.npy");
+  CHECK(read_path_list((out / "kitti_intrinsics.txt").string()).paths[0] ==
+        (out / "training/intrinsics/image_02/000000.npy").string());
 
   LidarImportOptions o = options(in, t / "out2");
   o.ground_truth = "accumulate";
@@ -264,7 +267,7 @@ TEST_CASE("import-lidar accumulate: a neighbour's point hidden behind a nearer o
   CHECK(png16(out / kDrive / "proj_depth/velodyne_raw/image_02/0000000001.png").px[4 * kW + 8] == 2048);
   const PathList gl = read_path_list((out / "kitti_ground_truth.txt").string());
   REQUIRE(gl.size() == 2);
-  CHECK(gl.paths[1] == std::string(kDrive) + "/proj_depth/groundtruth/image_02/0000000001.png");
+  CHECK(gl.paths[1] == (out / kDrive / "proj_depth/groundtruth/image_02/0000000001.png").string());
 
   SUBCASE("--occlusion_radius 0 (a 1x1 window) keeps O") {
     o.output = (t / "out_r0").string();
@@ -343,7 +346,8 @@ TEST_CASE("import-lidar holdout: disjoint from the sparse input, together the wh
   const Image16 full = run("none", "none", 0.1, 1).first;
   REQUIRE(nonzero(full) == kH * kW);
   const auto [sparse, gt] = run("h1", "holdout", 0.3, 7);
-  const Rng rng(7, stream_id("lidar_holdout", 0));
+  const std::string seq = kDrive;
+  const Rng rng(7, stream_id("lidar_holdout", uint64_t(crc32(seq.data(), seq.size())) << 32 ^ 0));
   int n_gt = 0;
   for (std::size_t p = 0; p < full.px.size(); ++p) {
     CHECK((sparse.px[p] == 0) != (gt.px[p] == 0));             // disjoint, and nothing lost

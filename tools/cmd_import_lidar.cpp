@@ -24,7 +24,7 @@ int run(const std::vector<std::string>& args) {
       "<seq>/proj_depth/velodyne_raw/image_0c/N.png (16-bit, metres x 256, 0 = no point), with --ground_truth\n"
       "also <seq>/proj_depth/groundtruth/image_0c/N.png, <seq>/intrinsics/..., and index-aligned lists\n"
       "<prefix>_{image,sparse_depth,intrinsics[,ground_truth]}.txt whose entries are relative to --output\n"
-      "(run the other commands from it, or give it as their --root / --data_root).\n"
+      "(the folder holding the lists, which every command takes as the dataset root by default).\n"
       "Layouts: raw (a date folder with calib_cam_to_cam.txt, calib_velo_to_cam.txt and\n"
       "<drive>_sync/{velodyne_points,image_0c,oxts}/data/, or one <drive>_sync folder) and object\n"
       "(velodyne/, image_2/, image_3/, calib/ with one calibration file per frame).\n"

@@ -9,6 +9,7 @@
 #include <regex>
 #include <stdexcept>
 
+#include "engine/crc32.h"
 #include "engine/file_reader.h"
 #include "engine/file_writer.h"
 #include "engine/png.h"
@@ -328,7 +329,7 @@ LidarImportResult import_lidar(const LidarImportOptions& o) {
       project_points(points, M, o.min_depth, o.max_depth, &sparse);
       ProjectedDepth gt(H, W);
       if (o.ground_truth == "holdout") {
-        const Rng rng(o.seed, stream_id("lidar_holdout", uint64_t(f.id)));
+        const Rng rng(o.seed, stream_id("lidar_holdout", uint64_t(crc32(seq.name.data(), seq.name.size())) << 32 ^ uint64_t(f.id)));
         for (std::size_t p = 0; p < sparse.depth.size(); ++p) {
           if (sparse.source[p] < 0 || !(rng.uniform(uint64_t(sparse.source[p])) < o.holdout_fraction)) continue;
           gt.depth[p] = sparse.depth[p], gt.source[p] = sparse.source[p];

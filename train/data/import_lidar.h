@@ -40,7 +40,7 @@ struct LidarImportOptions {
   int occlusion_radius = 2;           // accumulate: (2r+1)x(2r+1) pixel window
   double occlusion_margin = 0.1;      // accumulate: drop d when the window holds d' < (1 - margin) d
   double holdout_fraction = 0.1;      // holdout: probability that a projected point goes to ground truth
-  uint64_t seed = 1;                  // holdout: Rng(seed, stream_id("lidar_holdout", N)), counter = point index
+  uint64_t seed = 1;                  // holdout: Rng(seed, stream_id("lidar_holdout", crc32(sequence) << 32 ^ N)), counter = point index
 };
 
 struct LidarImportResult {
