@@ -1,0 +1,39 @@
+#pragma once
+// Line charts as RGB images (engine/canvas.h): series of (x, y) points over a framed plot area with
+// grid lines, tick labels from nice_ticks, a title, axis labels and a legend to the right. A
+// non-finite x or y is a gap in its line. Deterministic to the byte.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/colormap.h"
+#include "engine/montage.h"
+#include "engine/png.h"
+
+namespace mondi {
+
+struct Series {
+  std::string name;
+  std::vector<double> x, y;  // same length
+};
+
+struct ChartSpec {
+  std::string title, x_label, y_label;
+  int width = 720, height = 420;  // whole picture
+  int text_scale = 1;
+  std::optional<double> y_min, y_max;  // fixed y limits (default: the data's range plus 5%)
+};
+
+struct ChartInfo {
+  double x_lo = 0, x_hi = 0, y_lo = 0, y_hi = 0;  // axis limits
+  std::vector<double> x_ticks, y_ticks;
+  Rect plot;               // the plot area in pixels
+  int drawn_series = 0;    // series with at least one finite point
+};
+
+// The colour of series i (a fixed palette of 10, repeating).
+Rgb8 series_color(int i);
+
+Image8 draw_line_chart(const ChartSpec& spec, const std::vector<Series>& series, ChartInfo* info = nullptr);
+
+}  // namespace mondi
