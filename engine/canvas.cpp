@@ -179,7 +179,7 @@ Image8 draw_colorbar(const ColorBarSpec& s, ColorBarTicks* ticks_out) {
   const int bar_y = pad + th + 2 * sc, tick_len = 3 * sc;
   const int H = bar_y + bh + tick_len + sc + th + pad;
   Canvas c(W, H);
-  c.text(margin, pad, s.title, colors::kText, sc);
+  c.text(pad, pad, s.title, colors::kText, sc);
   for (int i = 0; i < bw; ++i) {
     const double u = double(i) / double(bw - 1);
     c.fill_rect(margin + i, bar_y, 1, bh, colormap_turbo(s.invert ? 1.0 - u : u));

@@ -110,6 +110,12 @@ Image8 value_image(const Tensor& map_hw, double lo, double hi, const Tensor* mas
   return upscale_nearest(colorize(map_hw, lo, hi, mask, false), std::max(k, 1));
 }
 
+double percentile_of(std::vector<double> values, double p) {
+  if (values.empty()) throw std::invalid_argument("percentile_of: no values");
+  std::sort(values.begin(), values.end());
+  return values[std::size_t(std::lround(std::clamp(p, 0.0, 1.0) * double(values.size() - 1)))];
+}
+
 ValueRange percentile_range(const std::vector<const Tensor*>& maps, double p_lo, double p_hi) {
   std::vector<double> v;
   for (const Tensor* m : maps) {
@@ -121,11 +127,7 @@ ValueRange percentile_range(const std::vector<const Tensor*>& maps, double p_lo,
   r.count = int64_t(v.size());
   if (v.empty()) return r;
   std::sort(v.begin(), v.end());
-  auto at = [&](double p) {
-    const double q = std::clamp(p, 0.0, 1.0) * double(v.size() - 1);
-    return v[std::size_t(std::lround(q))];
-  };
-  r.lo = at(p_lo), r.hi = at(p_hi);
+  r.lo = percentile_of(v, p_lo), r.hi = percentile_of(v, p_hi);
   return r;
 }
 

@@ -62,6 +62,8 @@ struct ValueRange {
   double lo = 0, hi = 0;
   int64_t count = 0;  // values taken into account
 };
+// The p percentile of `values` (non-empty) by the same nearest rank.
+double percentile_of(std::vector<double> values, double p);
 ValueRange percentile_range(const std::vector<const Tensor*>& maps, double p_lo, double p_hi);
 // A colour range for depths: percentile_range(maps, 0.02, 0.98); with no valid value it is
 // [fallback_lo, fallback_hi]; a range narrower than 1 cm is widened to 1 cm about its middle

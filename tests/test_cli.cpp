@@ -35,7 +35,13 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   CHECK(count_lines(run_dir / "train_log.csv") == 5);  // header + 4 steps
   CHECK(fs::exists(run_dir / "last.mondi"));
   CHECK(model::load_checkpoint((run_dir / "last.mondi").string()).meta.at("step") == "4");
-  CHECK(fs::exists(run_dir / "summaries"));
+  // One labelled montage per summary step (train/summary_montage.h), no folder of thumbnails.
+  const fs::path summary = run_dir / "summaries" / "step4.png";
+  REQUIRE(fs::is_regular_file(summary));
+  CHECK(!fs::exists(run_dir / "summaries" / "step4"));
+  const Image8 montage = read_png8(summary.string());
+  CHECK(montage.W > 4 * 96);  // four panel columns of the 64x96 images shown at 2x
+  CHECK(montage.H > 3 * 64);
 
   const std::string te = (void_set() / "testing/void/void_test").string();
   const fs::path err = work() / "errors", csv = work() / "eval.csv";

@@ -2,8 +2,9 @@
 # The README's main command. On a fresh Debian 12 machine: installs the dependencies, builds, generates
 # a synthetic VOID-style dataset, runs the built-in teachers, trains the student three times — with
 # monitored distillation, with the mean ensemble, and with the unsupervised loss only — evaluates all
-# three on the held-out synthetic test set and prints the table. PNG summaries (teachers, distilled
-# depth, winning teacher, monitor Q, student output, error) land in runs/demo*/<method>/summaries/.
+# three on the held-out synthetic test set and prints the table. One labelled PNG per summary step
+# (teachers, distilled depth, winning teacher, monitor Q, student output, error, with colour bars)
+# lands in runs/demo*/<method>/summaries/step<N>.png.
 #
 # Usage: tools/demo.sh [--quick] [--out DIR]
 #   --quick   a few-minute variant (smaller data, fewer steps), used by CI-style smoke runs
@@ -15,7 +16,7 @@ while (($#)); do
   case "$1" in
     --quick) QUICK=1 ;;
     --out) OUT="$2"; shift ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
     *) echo "demo.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift

@@ -10,7 +10,6 @@
 #include <stdexcept>
 
 #include "engine/allocator.h"
-#include "engine/colormap.h"
 #include "engine/ops.h"
 #include "engine/ops_geometry.h"
 #include "engine/png.h"
@@ -19,6 +18,7 @@
 #include "engine/sample_tree.h"
 #include "train/progress.h"
 #include "train/reconstruction.h"
+#include "train/summary_montage.h"
 
 namespace mondi::train {
 
@@ -339,58 +339,26 @@ void Trainer::log_row(const StepStats& s) {
 
 void Trainer::write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens) {
   if (!root_) return;
-  // One PNG per map of the batch's first sample, so a person can look at what the monitor does.
-  const fs::path dir = fs::path(cfg_.checkpoint_path) / "summaries" / ("step" + std::to_string(step_ + 1));
+  // One labelled picture of the batch's first sample (train/summary_montage.h), so a person can look
+  // at what the teachers, the selection and the monitor do.
+  const fs::path dir = fs::path(cfg_.checkpoint_path) / "summaries";
   fs::create_directories(dir);
   const int64_t H = b.image.dim(1), W = b.image.dim(2);
-  const double lo = cfg_.depth_net.min_depth, hi = cfg_.depth_net.max_depth;
-  Image8 rgb{int(H), int(W), 3, std::vector<uint8_t>(size_t(H * W * 3))};
-  const float* im = b.image.data<float>();
-  for (int64_t i = 0; i < H * W * 3; ++i) rgb.px[i] = uint8_t(std::clamp(im[i] * 255.0f + 0.5f, 0.0f, 255.0f));
-  write_png8((dir / "image.png").string(), rgb);
-  auto depth_png = [&](const Tensor& map_nhw1, const std::string& name, bool masked) {
-    Tensor m = sample_of(map_nhw1, 0).reshape({H, W});
-    Tensor mask;
-    if (masked) {
-      mask = Tensor::empty({H, W});
-      for (int64_t i = 0; i < H * W; ++i) mask.data<float>()[i] = m.data<float>()[i] > 0 ? 1.0f : 0.0f;
-    }
-    write_png8((dir / name).string(), colorize(m, lo, hi, masked ? &mask : nullptr, true));
-  };
-  depth_png(b.sparse_depth, "sparse_depth.png", true);
-  for (size_t i = 0; i < b.teachers.size(); ++i) depth_png(b.teachers[i], "teacher" + std::to_string(i) + ".png", true);
-  if (ens.distilled.defined()) depth_png(ens.distilled, "distilled_depth.png", true);
-  depth_png(depth.value(), "student_depth.png", false);
-  if (b.ground_truth.defined()) depth_png(b.ground_truth, "ground_truth.png", true);
-  {
-    Tensor q = sample_of(ens.monitor, 0).reshape({H, W});
-    write_png8((dir / "monitor_q.png").string(), colorize(q, 0.7, 1.0));
-  }
-  if (!b.teachers.empty()) {
-    // Winning teacher per pixel, teacher i coloured at (i + 0.5)/M of the colour map.
-    const int M = int(b.teachers.size());
-    Image8 win{int(H), int(W), 3, std::vector<uint8_t>(size_t(H * W * 3), 0)};
-    for (int64_t p = 0; p < H * W; ++p) {
-      const int t = ens.winner[p];
-      if (t < 0) continue;
-      Rgb8 c = colormap_turbo((t + 0.5) / M);
-      win.px[3 * p] = c.r;
-      win.px[3 * p + 1] = c.g;
-      win.px[3 * p + 2] = c.b;
-    }
-    write_png8((dir / "winning_teacher.png").string(), win);
-  }
-  if (b.ground_truth.defined()) {
-    Tensor g = sample_of(b.ground_truth, 0).reshape({H, W});
-    Tensor d = sample_of(depth.value(), 0).reshape({H, W});
-    Tensor err = Tensor::zeros({H, W}), mask = Tensor::zeros({H, W});
-    for (int64_t i = 0; i < H * W; ++i)
-      if (g.data<float>()[i] > 0) {
-        err.data<float>()[i] = std::abs(d.data<float>()[i] - g.data<float>()[i]);
-        mask.data<float>()[i] = 1;
-      }
-    write_png8((dir / "student_abs_error.png").string(), colorize(err, 0.0, 0.5, &mask));
-  }
+  auto map = [&](const Tensor& t) { return t.defined() ? sample_of(t, 0).reshape({H, W}) : Tensor(); };
+  SummaryMaps m;
+  m.image = sample_of(b.image, 0);
+  m.sparse = map(b.sparse_depth);
+  for (const Tensor& t : b.teachers) m.teachers.push_back(map(t));
+  m.distilled = map(ens.distilled);
+  if (!b.teachers.empty() && ens.winner.size() >= std::size_t(H * W))
+    m.winner.assign(ens.winner.begin(), ens.winner.begin() + H * W);
+  m.monitor = map(ens.monitor);
+  m.student = map(depth.value());
+  m.ground_truth = map(b.ground_truth);
+  m.teacher_names = teacher_names_from_lists(cfg_.train_data.stream0.teachers);
+  m.step = step_ + 1;
+  m.fallback_lo = cfg_.depth_net.min_depth, m.fallback_hi = cfg_.depth_net.max_depth;
+  write_png8((dir / ("step" + std::to_string(step_ + 1) + ".png")).string(), summary_montage(m));
 }
 
 void Trainer::write_selection_stats() const {
