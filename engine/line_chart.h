@@ -22,14 +22,20 @@ struct ChartSpec {
   int width = 720, height = 420;  // whole picture
   int text_scale = 1;
   std::optional<double> y_min, y_max;  // fixed y limits (default: the data's range plus 5%)
+  bool integer_x = false;  // x values are counts (steps): no tick between two integers
+  bool log_y = false;  // logarithmic y axis: values ≤ 0 are gaps; ticks at 1, 2, 5 × 10^k
 };
 
 struct ChartInfo {
   double x_lo = 0, x_hi = 0, y_lo = 0, y_hi = 0;  // axis limits
-  std::vector<double> x_ticks, y_ticks;
+  std::vector<double> x_ticks, y_ticks;  // in data units (also with log_y)
   Rect plot;               // the plot area in pixels
   int drawn_series = 0;    // series with at least one finite point
 };
+
+// Tick values for a logarithmic axis over [lo, hi] (lo > 0): the powers of ten inside, or, when fewer
+// than two fit, also their 2× and 5× multiples.
+std::vector<double> log_ticks(double lo, double hi);
 
 // The colour of series i (a fixed palette of 10, repeating).
 Rgb8 series_color(int i);
