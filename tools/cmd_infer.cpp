@@ -20,6 +20,7 @@
 #include "tools/flags.h"
 #include "train/data/formats.h"
 #include "train/data/path_list.h"
+#include "train/summary_montage.h"
 
 namespace {
 
@@ -64,16 +65,40 @@ void write_ply(const std::string& path, const Tensor& depth_hw, const Tensor& rg
   write_file_atomic(path, f.str());
 }
 
+// <stem>_side_by_side.png of one frame (train/summary_montage.h frame_montage).
+void write_side_by_side(const std::string& path, const std::string& name, const Tensor& image_nhw3,
+                        const Tensor& sparse_hw, const Tensor& depth_hw, const std::string& ground_truth,
+                        const std::vector<double>& color_range) {
+  const int64_t H = depth_hw.dim(0), W = depth_hw.dim(1);
+  train::FrameMaps fm;
+  fm.image = image_nhw3.reshape({H, W, 3});
+  fm.sparse = sparse_hw, fm.prediction = depth_hw;
+  if (!ground_truth.empty()) {
+    fm.ground_truth = read_depth_png(ground_truth);
+    if (fm.ground_truth.dim(0) != H || fm.ground_truth.dim(1) != W)
+      throw std::invalid_argument("ground truth " + ground_truth + " is " + shape_str(fm.ground_truth.shape()) +
+                                  ", the prediction " + std::to_string(H) + "x" + std::to_string(W));
+  }
+  if (color_range.size() == 2) fm.range_lo = color_range[0], fm.range_hi = color_range[1];
+  fm.title = name;
+  write_png8(path, train::frame_montage(fm));
+}
+
 int run(const std::vector<std::string>& args) {
   cli::Flags f("mondi infer",
                "Dense depth from image + sparse depth + intrinsics. Writes <out>/<stem>_depth.png (uint16, m*256),\n"
                "<stem>_depth_color.png (turbo, near = red) and optionally <stem>.ply (coloured point cloud).\n"
                "<stem> is the image's path below the deepest folder holding every input image, without its\n"
                "extension (one image: its file name), so same-named images in different folders never collide.\n"
-               "Lists: one path per line, '#' comments, no blank lines between entries.");
+               "Lists: one path per line, '#' comments, no blank lines between entries.\n"
+               "--side_by_side also writes <stem>_side_by_side.png: image | sparse points | predicted depth (| ground\n"
+               "truth | error with --ground_truth_list), labelled, with colour bars; the depth colours span the\n"
+               "2nd-98th percentile of that frame's depths (or --color_range).");
   std::vector<std::string> images, sparses, intrinsics;
   std::string image_list, sparse_list, intrinsics_list, checkpoint, output_dir, model, dataset, root;
-  bool ply = false, synthetic = false, write_npy = false;
+  bool ply = false, synthetic = false, write_npy = false, side_by_side = false;
+  std::string ground_truth_list;
+  std::vector<std::string> ground_truths;
   std::vector<double> color_range;
   f.add_strings("--image", "RGB PNG file(s)", &images, {});
   f.add_strings("--sparse_depth", "sparse depth PNG file(s) (uint16, metres*256)", &sparses, {});
@@ -88,6 +113,10 @@ int run(const std::vector<std::string>& args) {
   f.add_bool("--save_npy", "also write <stem>_depth.npy (float32 metres, unquantised)", &write_npy, false);
   f.add_doubles("--color_range", "depth range lo hi (m) of the colour map (default: range of each prediction)",
                 &color_range, {}, mondi::cli::between(0, 1e4));
+  f.add_bool("--side_by_side", "also write <stem>_side_by_side.png (image | sparse | prediction [| gt | error])",
+             &side_by_side, false);
+  f.add_string("--ground_truth_list", "with --side_by_side: one ground-truth depth PNG per image (adds gt and error)",
+               &ground_truth_list, "");
   f.add_bool("--synthetic_weights", "no checkpoint: use the deterministic synthetic weights (testing only)", &synthetic, false);
   f.add_string("--model", "with --synthetic_weights: student | kbnet", &model, "student");
   f.add_string("--dataset", "with --synthetic_weights: void | kitti", &dataset, "void");
@@ -103,6 +132,13 @@ int run(const std::vector<std::string>& args) {
   if (intrinsics.size() != 1 && intrinsics.size() != images.size())
     throw std::invalid_argument("--intrinsics: give one file for all images or one per image (got " +
                                 std::to_string(intrinsics.size()) + ")");
+  if (!ground_truth_list.empty()) {
+    if (!side_by_side) throw std::invalid_argument("--ground_truth_list is used only with --side_by_side");
+    ground_truths = data::read_path_list(ground_truth_list, root).paths;
+    if (ground_truths.size() != images.size())
+      throw std::invalid_argument("--ground_truth_list: " + std::to_string(ground_truths.size()) + " files for " +
+                                  std::to_string(images.size()) + " images");
+  }
   if (!color_range.empty() && (color_range.size() != 2 || !(color_range[0] < color_range[1])))
     throw std::invalid_argument("--color_range: expected two numbers lo < hi");
 
@@ -158,6 +194,8 @@ int run(const std::vector<std::string>& args) {
     const double clo = color_range.empty() ? lo : color_range[0], chi = color_range.empty() ? std::max(hi, lo + 1e-6) : color_range[1];
     write_png8(stem + "_depth_color.png", colorize(depth, clo, chi, nullptr, true));
     if (ply) write_ply(stem + ".ply", depth, rgb, K);
+    if (side_by_side) write_side_by_side(stem + "_side_by_side.png", stems[i].string(), image, sparse, depth,
+                                         ground_truths.empty() ? std::string() : ground_truths[i], color_range);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("[%zu/%zu] %s: %lldx%lld, %lld sparse points, depth [%.3f, %.3f] m, colour range [%.3f, %.3f] m, %.2f s\n",
                 i + 1, images.size(), images[i].c_str(), (long long)H, (long long)W, (long long)n_points, lo, hi, clo,

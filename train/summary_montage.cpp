@@ -172,6 +172,52 @@ Image8 summary_montage(const SummaryMaps& m, MontageLayout* layout) {
   return compose_montage(panels, opt, layout);
 }
 
+Image8 frame_montage(const FrameMaps& f, MontageLayout* layout, ValueRange* depth_range) {
+  SummaryMaps m;
+  m.image = f.image, m.sparse = f.sparse, m.student = f.prediction, m.ground_truth = f.ground_truth;
+  const Size s = size_of(m);
+  ValueRange dr{f.range_lo, f.range_hi, 0};
+  if (!(f.range_lo < f.range_hi)) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (double v : f.prediction.to_vector())
+      if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+    dr = depth_color_range({&f.sparse, &f.prediction, &f.ground_truth}, std::isfinite(lo) ? lo : 0.0,
+                           std::isfinite(hi) ? hi : 1.0);
+  }
+  if (depth_range) *depth_range = dr;
+  const int k = std::clamp(int(256 / std::max<int64_t>(s.W, 1)), 1, 4);
+  const int panel_w = int(s.W) * k, ts = panel_w >= 400 ? 2 : 1;
+  std::vector<Panel> panels;
+  auto depth = [&](const Tensor& t, int radius = 0, Rgb8 bg = {0, 0, 0}) {
+    return depth_image(as_map(t, s.H, s.W), dr.lo, dr.hi, k, radius, bg);
+  };
+  panels.push_back({"image", upscale_nearest(rgb_tensor_to_image(f.image, 1.0), k)});
+  panels.push_back({"sparse points (" + std::to_string(count_valid(f.sparse)) + ")", depth(f.sparse, 1, {48, 48, 48})});
+  panels.push_back({"predicted depth", depth(f.prediction)});
+  MontageOptions opt;
+  opt.text_scale = ts;
+  ColorBarSpec bar;
+  bar.scale = ts, bar.bar_width = 200 * ts, bar.bar_height = 10 * ts;
+  bar.title = "depth (m), near = red: " + format_value(dr.lo) + " - " + format_value(dr.hi);
+  bar.lo = dr.lo, bar.hi = dr.hi, bar.invert = true;
+  opt.legends.push_back(draw_colorbar(bar));
+  if (has_error(m)) {
+    panels.push_back({"ground truth", depth(f.ground_truth)});
+    const ValueRange er = summary_error_range(m);
+    const auto [err, mask] = error_map(m, s);
+    const std::vector<std::string> labels = summary_panel_labels(m);
+    std::string label = labels.back();
+    label.replace(0, std::string("|student - gt|").size(), "|prediction - gt|");
+    panels.push_back({label, value_image(err, er.lo, er.hi, &mask, k)});
+    bar.title = "|prediction - gt| (m): 0 - " + format_value(er.hi);
+    bar.lo = 0, bar.hi = er.hi, bar.invert = false;
+    opt.legends.push_back(draw_colorbar(bar));
+  }
+  opt.columns = s.W > 640 ? 3 : int(panels.size());
+  opt.title = f.title;
+  return compose_montage(panels, opt, layout);
+}
+
 std::vector<std::string> teacher_names_from_lists(const std::vector<std::string>& list_paths) {
   std::vector<std::string> names;
   std::set<std::string> seen;

@@ -43,6 +43,18 @@ std::vector<std::string> summary_panel_labels(const SummaryMaps& m);
 // The whole picture; `layout` (optional) receives where each panel went.
 Image8 summary_montage(const SummaryMaps& m, MontageLayout* layout = nullptr);
 
+// One inferred frame (`mondi infer --side_by_side`): image | sparse points | predicted depth, and
+// ground truth | |prediction − gt| when ground truth is given; labelled, with a depth colour bar (and
+// an error bar). One row, or rows of three when the image is wider than 640 pixels.
+struct FrameMaps {
+  Tensor image;                               // [H][W][3] with values in [0, 1]
+  Tensor sparse, prediction, ground_truth;    // [H][W] metres; ground_truth may be undefined
+  std::string title;                          // e.g. the frame's name
+  double range_lo = 0, range_hi = 0;          // depth colour range; lo ≥ hi: depth_color_range of
+                                              // sparse, prediction and ground truth
+};
+Image8 frame_montage(const FrameMaps& f, MontageLayout* layout = nullptr, ValueRange* depth_range = nullptr);
+
 // Teacher names from the teacher list files, as `mondi teachers` names them ("<prefix>-<method>.txt"
 // → "<method>"; a list without '-' gives its file stem). Names that are empty or repeat give
 // "teacher i" for every teacher.
