@@ -20,7 +20,7 @@ foreach(src ${test_srcs})
 endforeach()
 
 # These drive the built `mondi` binary the way a user does (tests/cli_fixture.h).
-foreach(name test_cli test_robustness test_mpi test_import_lidar test_reference_layout)
+foreach(name test_cli test_cli_pictures test_robustness test_mpi test_import_lidar test_reference_layout)
   if(TARGET mondi AND TARGET ${name})
     add_dependencies(${name} mondi)
     target_compile_definitions(${name} PRIVATE MONDI_BIN="$<TARGET_FILE:mondi>")

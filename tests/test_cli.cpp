@@ -137,7 +137,7 @@ TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, c
     Result r = run("no-such-command");
     CHECK(r.code != 0);
     CHECK(r.out.find("no-such-command") != std::string::npos);
-    for (const char* c : {"train", "eval", "infer", "teachers", "synth", "import-rgbd", "model-info",
+    for (const char* c : {"train", "eval", "infer", "plot", "teachers", "synth", "import-rgbd", "model-info",
                           "simulate-sparse"}) {
       r = run(std::string(c) + " --help");
       INFO(c << ": " << r.out);
