@@ -74,6 +74,7 @@ UNSUP=(--w_structure 0.95 --w_sparse_depth 0.6 --w_smoothness 0.04)
 for m in mondi mean none; do
   EXTRA=(); [[ $m == none ]] && EXTRA=("${UNSUP[@]}")
   $MONDI train "${COMMON[@]}" "${EXTRA[@]}" --ensemble_method $m --checkpoint_path "$OUT/$m"
+  $MONDI plot --run "$OUT/$m" > /dev/null
 done
 
 echo "== 4/4 evaluation on the held-out test set (VOID protocol, 0.2-5 m)"
@@ -98,4 +99,4 @@ $MONDI eval --selection_stats "$OUT/mondi/selection_stats.csv" --selection_histo
 echo
 cat "$TABLE"
 echo
-echo "summaries: $OUT/{mondi,mean,none}/summaries/  logs: $OUT/*/train_log.csv  table: $TABLE"
+echo "summaries: $OUT/{mondi,mean,none}/summaries/step<N>.png  charts: $OUT/*/plots/  logs: $OUT/*/train_log.csv  table: $TABLE"
