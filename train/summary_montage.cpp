@@ -214,7 +214,9 @@ Image8 frame_montage(const FrameMaps& f, MontageLayout* layout, ValueRange* dept
     opt.legends.push_back(draw_colorbar(bar));
   }
   opt.columns = s.W > 640 ? 3 : int(panels.size());
-  opt.title = f.title;
+  opt.title = f.title + (f.title.empty() ? "" : ": ") + "depth colours span " + format_value(dr.lo) + " - " +
+              format_value(dr.hi) + " m" +
+              (f.range_lo < f.range_hi ? " (given range)" : " (2nd-98th percentile of this frame's depths)");
   return compose_montage(panels, opt, layout);
 }
 
