@@ -105,7 +105,7 @@ std::pair<int64_t, int64_t> multiples(double lo, double hi, double step) {
 
 double nice_step(double lo, double hi, int max_ticks) {
   if (!std::isfinite(lo) || !std::isfinite(hi) || !(hi > lo)) return 0;
-  if (std::max(std::abs(lo), std::abs(hi)) / (hi - lo) > 1e12) return 0;  // beyond double resolution
+  if (hi - lo < 1e-290 || std::max(std::abs(lo), std::abs(hi)) / (hi - lo) > 1e12) return 0;  // beyond double resolution
   max_ticks = std::max(max_ticks, 1);
   int e = int(std::floor(std::log10((hi - lo) / max_ticks))) - 1;
   for (;; ++e)

@@ -111,6 +111,8 @@ TEST_CASE("ticks: 1-2-5 steps inside the range, labels with the decimals the ste
   CHECK(nice_ticks(0.97, 7.93, 8) == std::vector<double>{1, 2, 3, 4, 5, 6, 7});
   CHECK(nice_ticks(-3, 3, 3) == std::vector<double>{-2, 0, 2});
   CHECK(nice_ticks(2, 2, 5) == std::vector<double>{2});
+  CHECK(nice_ticks(0, 1e-310, 5).size() == 1);  // too narrow to subdivide: just lo
+  CHECK(nice_ticks(1e15, 1e15 + 1, 5).size() == 1);
   CHECK(format_tick(0.6000000000000001, 0.2) == "0.6");
   CHECK(format_tick(5, 1) == "5");
   CHECK(format_tick(0.05, 0.05) == "0.05");

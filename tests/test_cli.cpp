@@ -40,8 +40,8 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   REQUIRE(fs::is_regular_file(summary));
   CHECK(!fs::exists(run_dir / "summaries" / "step4"));
   const Image8 montage = read_png8(summary.string());
-  CHECK(montage.W > 4 * 96);  // four panel columns of the 64x96 images shown at 2x
-  CHECK(montage.H > 3 * 64);
+  CHECK(montage.W >= 4 * 192);  // four panel columns of the 64x96 images shown at 2x
+  CHECK(montage.H >= 2 * 128);  // eight panels (no ground truth in this run): two rows
 
   const std::string te = (void_set() / "testing/void/void_test").string();
   const fs::path err = work() / "errors", csv = work() / "eval.csv";
