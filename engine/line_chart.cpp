@@ -176,12 +176,13 @@ Image8 draw_chart(const ChartSpec& spec, const std::vector<Series>& series, Char
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
     const Rgb8 col = series_color(int(k));
+    const int t = s.thickness > 0 ? s.thickness : lw;
     std::size_t n_finite = 0;
     for (std::size_t i = 0; i < s.x.size(); ++i) n_finite += finite_point(s, i);
     for (std::size_t i = 0; i < s.x.size(); ++i) {
       if (!finite_point(s, i)) continue;
       const bool prev = i > 0 && finite_point(s, i - 1), next = i + 1 < s.x.size() && finite_point(s, i + 1);
-      if (prev) c.line(px(s.x[i - 1]), py(s.y[i - 1]), px(s.x[i]), py(s.y[i]), col, lw);
+      if (prev) c.line(px(s.x[i - 1]), py(s.y[i - 1]), px(s.x[i]), py(s.y[i]), col, t);
       // Markers where there are few points, and on points with no line through them.
       if (n_finite <= 40 || (!prev && !next)) c.fill_rect(px(s.x[i]) - 2 * sc, py(s.y[i]) - 2 * sc, 4 * sc + 1, 4 * sc + 1, col);
     }
@@ -190,7 +191,8 @@ Image8 draw_chart(const ChartSpec& spec, const std::vector<Series>& series, Char
   int ly = plot.y;
   for (std::size_t k = 0; k < series.size(); ++k) {
     const int lx = plot.x + plot.w + pad + 2;
-    c.fill_rect(lx, ly + th / 2 - lw / 2, 3 * th, lw, series_color(int(k)));
+    const int t = series[k].thickness > 0 ? series[k].thickness : lw;
+    c.fill_rect(lx, ly + th / 2 - t / 2, 3 * th, t, series_color(int(k)));
     c.text(lx + 3 * th + th / 2, ly, series[k].name, colors::kText, sc);
     ly += th + 2 * pad / 3 + sc;
   }

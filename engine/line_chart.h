@@ -15,6 +15,7 @@ namespace mondi {
 struct Series {
   std::string name;
   std::vector<double> x, y;  // same length
+  int thickness = 0;          // line width in pixels (0 = the chart's default)
 };
 
 struct ChartSpec {

@@ -131,6 +131,7 @@ Image8 plot_losses(const CsvLog& log, PlotSize size, bool log_y) {
     const bool all_zero = std::all_of(v.begin(), v.end(), [](double x) { return x == 0 || std::isnan(x); });
     if (all_zero && std::string(col) != "loss") continue;
     s.push_back(series_of(log, step, c, name));
+    if (std::string(col) == "loss") s.back().thickness = 6;  // wide and first: terms that equal it stay visible
   }
   ChartSpec spec;
   spec.title = "loss terms over training steps" + std::string(log_y ? " (log scale; terms that are all 0 left out)" : "");
