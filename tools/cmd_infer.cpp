@@ -74,7 +74,7 @@ void write_side_by_side(const std::string& path, const std::string& name, const 
   fm.image = image_nhw3.reshape({H, W, 3});
   fm.sparse = sparse_hw, fm.prediction = depth_hw;
   if (!ground_truth.empty()) {
-    fm.ground_truth = read_depth_png(ground_truth);
+    fm.ground_truth = read_depth_image(ground_truth);
     if (fm.ground_truth.dim(0) != H || fm.ground_truth.dim(1) != W)
       throw std::invalid_argument("ground truth " + ground_truth + " is " + shape_str(fm.ground_truth.shape()) +
                                   ", the prediction " + std::to_string(H) + "x" + std::to_string(W));
@@ -194,7 +194,7 @@ int run(const std::vector<std::string>& args) {
     const double clo = color_range.empty() ? lo : color_range[0], chi = color_range.empty() ? std::max(hi, lo + 1e-6) : color_range[1];
     write_png8(stem + "_depth_color.png", colorize(depth, clo, chi, nullptr, true));
     if (ply) write_ply(stem + ".ply", depth, rgb, K);
-    if (side_by_side) write_side_by_side(stem + "_side_by_side.png", stems[i].string(), image, sparse, depth,
+    if (side_by_side) write_side_by_side(stem + "_side_by_side.png", stems[i], image, sparse, depth,
                                          ground_truths.empty() ? std::string() : ground_truths[i], color_range);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("[%zu/%zu] %s: %lldx%lld, %lld sparse points, depth [%.3f, %.3f] m, colour range [%.3f, %.3f] m, %.2f s\n",
