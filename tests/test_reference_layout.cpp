@@ -89,7 +89,8 @@ TEST_CASE("reference VOID layout: teachers, train and eval read the setup script
     const std::string l = split == "train" ? tr : te;
     ok_in(elsewhere, "teachers --method nearest geodesic --image_path " + l + "image_1500.txt --sparse_depth_path " + l +
                          "sparse_depth_1500.txt --intrinsics_path " + l + "intrinsics_1500.txt --output_path " +
-                         "data/void_mondi/void_1500/teacher_output --output_list_prefix " + l + "teacher_output_1500");
+                         (R / "data/void_mondi/void_1500/teacher_output").string() + " --output_list_prefix " + l +
+                         "teacher_output_1500");
   }
   const data::PathList sz = data::read_path_list(tr + "sparse_depth_1500.txt");
   const data::PathList nearest = data::read_path_list(tr + "teacher_output_1500-nearest.txt");

@@ -86,8 +86,9 @@ int run(const std::vector<std::string>& args) {
                "Methods: nearest, ip_basic, ip_basic_vio, geodesic, harmonic, or all. Training triplets (image width 3W)\n"
                "use the centre frame. Outputs: <output_path>/<method>/<sparse path relative to the lists' common folder,\n"
                "without 'sparse_depth' folders>; lists: <output_list_prefix>-<method>.txt (default <output_path>/<method>.txt).\n"
-               "List entries are relative to the dataset root (--root, or found from the sparse depth list as for every\n"
-               "command), and so are a relative --output_path and the written list entries.\n"
+               "Input list entries are relative to the dataset root (--root, or found from each list as for every\n"
+               "command). The written lists name the outputs relative to that root when the list and the outputs lie\n"
+               "under it (so they resolve the same way and the tree can be moved), else by absolute path.\n"
                "--checkpoint adds a trained model of this project (mondi train) as one more teacher, named\n"
                "--checkpoint_name; it needs --image_path and --intrinsics_path.\n"
                "Under mpirun -np P the frames are split over the processes; the files are those one process writes.");
@@ -168,10 +169,22 @@ int run(const std::vector<std::string>& args) {
   // With several processes (mpirun), each makes the frames rank_slice(frames) and rank 0 alone cleans
   // folders and writes the lists, so the files are those one process writes.
   const ProcessGroup& pg = ProcessGroup::world();
+  // The written lists' entries: relative to the dataset root of the input lists when both the list file and
+  // the outputs lie under it (so the list resolves like the inputs, and the tree can be moved), else absolute.
+  auto list_file = [&](const std::string& method) {
+    return list_prefix.empty() ? (fs::path(out_dir) / (method + ".txt")).string() : list_prefix + "-" + method + ".txt";
+  };
+  const fs::path root_abs = fs::absolute(sparse.root).lexically_normal();
+  auto under_root = [&](const fs::path& p) {
+    const fs::path r = fs::absolute(p).lexically_normal().lexically_relative(root_abs);
+    return !r.empty() && *r.begin() != "..";
+  };
   for (std::size_t i = 0; i < sparse.size(); ++i)
     for (auto* t : run_list) {
-      const std::string entry = (fs::path(out_dir) / t->name / rel[i]).string();
-      const std::string out = data::resolve_path(sparse.root, entry);
+      const std::string out = (fs::path(out_dir) / t->name / rel[i]).string();
+      const std::string entry = under_root(list_file(t->name)) && under_root(out)
+                                    ? fs::absolute(out).lexically_normal().lexically_relative(root_abs).generic_string()
+                                    : fs::absolute(out).lexically_normal().string();
       written[t->name].push_back(entry);
       outputs[i].push_back(out);
       const std::string folder = fs::path(out).parent_path().string();
@@ -221,8 +234,7 @@ int run(const std::vector<std::string>& args) {
   pg.barrier();  // every frame of every process is on disk
   if (pg.rank() != 0) return 0;
   for (auto* t : run_list) {
-    std::string lf = list_prefix.empty() ? data::resolve_path(sparse.root, (fs::path(out_dir) / (t->name + ".txt")).string())
-                                         : list_prefix + "-" + t->name + ".txt";
+    const std::string lf = list_file(t->name);
     if (fs::path(lf).has_parent_path()) fs::create_directories(fs::path(lf).parent_path());
     data::write_path_list(lf, written[t->name]);
     std::printf("%s: %zu maps, list %s\n", t->name.c_str(), written[t->name].size(), lf.c_str());
