@@ -259,7 +259,7 @@ class Report {
 // mpirun) and reports it on rank 0.
 void evaluate_checkpoint(const EvalOptions& o, Report& report) {
   if (o.image_list.empty() || o.sparse_list.empty() || o.intrinsics_list.empty())
-    throw std::invalid_argument("--checkpoint needs --image_path, --sparse_depth_path and --intrinsics_path");
+    throw mondi::cli::UsageError("--checkpoint needs --image_path, --sparse_depth_path and --intrinsics_path");
   auto net = model::load_depth_net(o.checkpoint);
   data::DatasetConfig dc;
   dc.stream0.image = o.image_list;
@@ -331,14 +331,14 @@ int run(const std::vector<std::string>& args) {
     }
     if (o.prediction_lists.empty() && o.checkpoint.empty()) return 0;
   }
-  if (o.ground_truth_list.empty()) throw std::invalid_argument("--ground_truth_path is required (see --help)");
+  if (o.ground_truth_list.empty()) throw mondi::cli::UsageError("--ground_truth_path is required (see --help)");
   if (o.prediction_lists.empty() == o.checkpoint.empty())
     throw std::invalid_argument("give either --prediction_path lists or --checkpoint with --image_path (see --help)");
   eval::EvalRange range = eval::parse_eval_range(o.range);
   if (f.was_set("--min_evaluate_depth")) range.min_depth = o.min_depth;
   if (f.was_set("--max_evaluate_depth")) range.max_depth = o.max_depth;
   if (!(range.min_depth >= 0 && range.max_depth > range.min_depth))
-    throw std::invalid_argument("--min_evaluate_depth/--max_evaluate_depth: need 0 <= min < max");
+    throw mondi::cli::UsageError("--min_evaluate_depth/--max_evaluate_depth: need 0 <= min < max");
 
   Report report(o, range);
   if (pg.rank() == 0) report.print_header();

@@ -15,7 +15,8 @@ namespace {
 int run(const std::vector<std::string>& args) {
   mondi::cli::Flags f("mondi import-rgbd",
                       "Converts an RGB-D sequence into the VOID layout: image triplets [t-d | t | t+d] where both\n"
-                      "neighbours exist (train_*.txt), single frames otherwise (test_*.txt), VIO-like sparse depth at\n"
+                      "neighbours exist (train_*.txt), every frame as a single-frame test sample (test_*.txt; see\n"
+                      "--singles), VIO-like sparse depth at\n"
                       "image corners, the dense depth as ground truth, K.npy/K.txt, relative poses when the input has\n"
                       "camera poses (train_pose.txt). Layouts: tum (rgb.txt, depth.txt, groundtruth.txt), sun3d\n"
                       "(frame-N.color.png, frame-N.depth.png, frame-N.pose.txt, camera-intrinsics.txt), plain\n"

@@ -125,22 +125,22 @@ int run(const std::vector<std::string>& args) {
   if (!image_list.empty()) images = data::read_path_list(image_list, root).paths;
   if (!sparse_list.empty()) sparses = data::read_path_list(sparse_list, root).paths;
   if (!intrinsics_list.empty()) intrinsics = data::read_path_list(intrinsics_list, root).paths;
-  if (images.empty()) throw std::invalid_argument("--image or --image_list is required");
+  if (images.empty()) throw mondi::cli::UsageError("--image or --image_list is required");
   if (sparses.size() != images.size())
-    throw std::invalid_argument("--sparse_depth: " + std::to_string(sparses.size()) + " files for " +
+    throw mondi::cli::UsageError("--sparse_depth: " + std::to_string(sparses.size()) + " files for " +
                                 std::to_string(images.size()) + " images");
   if (intrinsics.size() != 1 && intrinsics.size() != images.size())
-    throw std::invalid_argument("--intrinsics: give one file for all images or one per image (got " +
+    throw mondi::cli::UsageError("--intrinsics: give one file for all images or one per image (got " +
                                 std::to_string(intrinsics.size()) + ")");
   if (!ground_truth_list.empty()) {
-    if (!side_by_side) throw std::invalid_argument("--ground_truth_list is used only with --side_by_side");
+    if (!side_by_side) throw mondi::cli::UsageError("--ground_truth_list is used only with --side_by_side");
     ground_truths = data::read_path_list(ground_truth_list, root).paths;
     if (ground_truths.size() != images.size())
-      throw std::invalid_argument("--ground_truth_list: " + std::to_string(ground_truths.size()) + " files for " +
+      throw mondi::cli::UsageError("--ground_truth_list: " + std::to_string(ground_truths.size()) + " files for " +
                                   std::to_string(images.size()) + " images");
   }
   if (!color_range.empty() && (color_range.size() != 2 || !(color_range[0] < color_range[1])))
-    throw std::invalid_argument("--color_range: expected two numbers lo < hi");
+    throw mondi::cli::UsageError("--color_range: expected two numbers lo < hi");
 
   std::unique_ptr<model::DepthNet> net;
   if (!checkpoint.empty()) {
@@ -152,7 +152,7 @@ int run(const std::vector<std::string>& args) {
     net = std::make_unique<model::DepthNet>(cfg);
     model::fill_synthetic_weights(net->params(), 0);
   } else {
-    throw std::invalid_argument("--checkpoint is required (or --synthetic_weights for testing)");
+    throw mondi::cli::UsageError("--checkpoint is required (or --synthetic_weights for testing)");
   }
   const std::vector<std::string> stems = data::frame_stems(images, "--image");
   fs::create_directories(output_dir);

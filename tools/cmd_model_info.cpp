@@ -37,7 +37,7 @@ int run(const std::vector<std::string>& args) {
   DepthNetConfig cfg;
   if (model == "student") cfg = DepthNetConfig::student(d);
   else if (model == "kbnet") cfg = DepthNetConfig::kbnet(d);
-  else throw std::invalid_argument("--model: expected student, kbnet or posenet, got '" + model + "'");
+  else throw mondi::cli::UsageError("--model: expected student, kbnet or posenet, got '" + model + "'");
   DepthNet net(cfg);
   std::printf("%s", format_param_table(model + " (" + dataset + ")", net.blocks()).c_str());
   std::printf("trainable parameters: %lld\n", (long long)net.params().trainable_numel());

@@ -46,7 +46,7 @@ int run(const std::vector<std::string>& args) {
   f.add_string("--root", data::kRootFlagHelp, &root, "");
   if (!f.parse(args)) return f.exit_code();
   if (pattern != "corners" && pattern != "lidar" && pattern != "uniform")
-    throw std::invalid_argument("--pattern: expected corners, lidar or uniform, got '" + pattern + "'");
+    throw mondi::cli::UsageError("--pattern: expected corners, lidar or uniform, got '" + pattern + "'");
   if (!cli::finish_corner_flags(&corners, "mondi simulate-sparse")) return 2;
   corners.options.n_points = n_points;
   data::PathList images = data::read_path_list(image_list, root), depths = data::read_path_list(depth_list, root);

@@ -46,7 +46,7 @@ Tensor centre_frame(const std::string& path, int64_t H, int64_t W) {
 }
 
 int run_check(const std::vector<std::string>& lists, const std::string& sparse_list, const std::string& root, bool mask) {
-  if (sparse_list.empty()) throw std::invalid_argument("--check needs --sparse_depth_path (the sizes to match)");
+  if (sparse_list.empty()) throw mondi::cli::UsageError("--check needs --sparse_depth_path (the sizes to match)");
   data::PathList sparse = data::read_path_list(sparse_list, root);
   int64_t total_bad = 0;
   for (const auto& lf : lists) {
@@ -114,9 +114,9 @@ int run(const std::vector<std::string>& args) {
   if (!check.empty()) return run_check(check, sparse_list, root, mask);
 
   if (methods.empty() && ckpt.empty())
-    throw std::invalid_argument("--method: give at least one teacher (or 'all'), --checkpoint, or --check");
-  if (sparse_list.empty()) throw std::invalid_argument("--sparse_depth_path is required");
-  if (out_dir.empty()) throw std::invalid_argument("--output_path is required");
+    throw mondi::cli::UsageError("--method: give at least one teacher (or 'all'), --checkpoint, or --check");
+  if (sparse_list.empty()) throw mondi::cli::UsageError("--sparse_depth_path is required");
+  if (out_dir.empty()) throw mondi::cli::UsageError("--output_path is required");
   std::vector<const teachers::TeacherInfo*> run_list;
   for (const auto& m : methods) {
     if (m == "all")
@@ -128,7 +128,7 @@ int run(const std::vector<std::string>& args) {
   std::unique_ptr<model::DepthNet> net;
   teachers::TeacherInfo net_teacher;
   if (!ckpt.empty()) {
-    if (K_list.empty()) throw std::invalid_argument("--checkpoint needs --intrinsics_path");
+    if (K_list.empty()) throw mondi::cli::UsageError("--checkpoint needs --intrinsics_path");
     net = model::load_depth_net(ckpt);
     net_teacher.name = ckpt_name;
     net_teacher.summary = "trained checkpoint " + ckpt;
@@ -150,7 +150,7 @@ int run(const std::vector<std::string>& args) {
   }
   bool need_image = false;
   for (auto* t : run_list) need_image = need_image || t->needs_image;
-  if (need_image && image_list.empty()) throw std::invalid_argument("--image_path is required by the chosen teachers");
+  if (need_image && image_list.empty()) throw mondi::cli::UsageError("--image_path is required by the chosen teachers");
 
   data::PathList sparse = data::read_path_list(sparse_list, root), images, Ks;
   if (!image_list.empty()) {

@@ -278,7 +278,7 @@ void finish_config(const cli::Flags& f, train::TrainConfig& c, const Unbound& u)
   for (auto& s : u.supervision) {
     if (s == "monocular") c.monocular = true;
     else if (s == "stereo") c.stereo = true;
-    else throw std::invalid_argument("--supervision_types: unknown type '" + s + "' (monocular, stereo)");
+    else throw mondi::cli::UsageError("--supervision_types: unknown type '" + s + "' (monocular, stereo)");
   }
   c.lr_depth = train::PiecewiseSchedule(u.lr_depth, u.sched_depth, "--learning_rates_depth/--learning_schedule_depth");
   c.lr_pose = u.lr_pose.empty()
@@ -322,9 +322,9 @@ int run(const std::vector<std::string>& args) {
   u.model = cli::peek_flag(args, "--model", "student");
   u.paper_variants = cli::is_true(cli::peek_flag(args, "--paper_variants", "0", true));
   if (u.dataset != "void" && u.dataset != "kitti")
-    throw std::invalid_argument("--dataset: expected void or kitti, got '" + u.dataset + "'");
+    throw mondi::cli::UsageError("--dataset: expected void or kitti, got '" + u.dataset + "'");
   if (u.model != "student" && u.model != "kbnet")
-    throw std::invalid_argument("--model: expected student or kbnet, got '" + u.model + "'");
+    throw mondi::cli::UsageError("--model: expected student or kbnet, got '" + u.model + "'");
   train::TrainConfig c = train::reference_train_config(
       u.dataset == "kitti" ? model::Dataset::KITTI : model::Dataset::VOID, u.model == "kbnet", u.paper_variants);
 

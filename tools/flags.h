@@ -10,6 +10,7 @@
 // wrap-around, and NaN or infinite numbers are never accepted.
 #include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,13 @@ class Flags {
   std::string program_, description_;
   std::vector<Flag> flags_;
   int exit_code_ = 0;
+};
+
+// A command line that is wrong as a whole (a missing or contradictory flag, a value outside its choices)
+// found after parsing: `mondi` prints it like a parse error and exits with 2, as for any flag error.
+class UsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
 };
 
 // The value flag `name` is given in args, before the full parse, for flags whose value sets the

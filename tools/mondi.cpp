@@ -6,6 +6,7 @@
 
 #include "engine/process_group.h"
 #include "tools/command.h"
+#include "tools/flags.h"
 
 namespace mondi::cli {
 std::vector<Command>& registry() {
@@ -49,6 +50,10 @@ int main(int argc, char** argv) {
     }
     try {
       return finish(c.run(std::vector<std::string>(argv + 2, argv + argc)));
+    } catch (const mondi::cli::UsageError& e) {
+      // Every process parsed the same command line: rank 0 says it, all end together.
+      if (pg.rank() == 0) std::fprintf(stderr, "mondi %s: %s\n", name.c_str(), e.what());
+      return finish(2);
     } catch (const mondi::CollectiveError& e) {
       // Every process met the same error: rank 0 says it, all end together.
       if (pg.rank() == 0) std::fprintf(stderr, "mondi %s: %s\n", name.c_str(), e.what());
