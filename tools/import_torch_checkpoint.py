@@ -137,6 +137,21 @@ def expected_shapes(net):
     return {k: tuple(v.shape) for k, v in net.state_dict().items() if not k.endswith("num_batches_tracked")}
 
 
+def shapes_of(parts):
+    """The shapes the stripped state dicts carry, for when torch (and so tools/torch_models.py) is absent."""
+    return {(mod + "." if mod else "") + k: tuple(v.shape) for mod, sd in parts.items() for k, v in sd.items()}
+
+
+def expected_from_torch_models(kind, cfg, parts):
+    """{name: torch-layout shape} of tools/torch_models.py's DepthNet(cfg) / PoseNet; without torch, shapes_of(parts)."""
+    try:
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import torch_models as tm
+    except ImportError:
+        return shapes_of(parts)
+    return expected_shapes(tm.DepthNet(cfg) if kind == "depth" else tm.PoseNet())
+
+
 def config_kv(c, name):
     j = lambda v: ",".join(str(x) for x in v)
     return {
@@ -153,25 +168,32 @@ def config_kv(c, name):
     }
 
 
+def convert_checkpoints(ck, pk, cfg, model, depth_source, pose_source=None):
+    """The conversion without file access: ck / pk are the loaded depth / pose checkpoint dicts (values torch
+    tensors or numpy arrays; pk may be None), cfg a tools/torch_models.py configuration. Returns (meta, tensors)."""
+    meta = {"format": "mondi-import", "source.depth": os.path.basename(depth_source)}
+    meta.update({"depth_net." + k: v for k, v in config_kv(cfg, model).items()})
+    meta["step"] = str(int(ck.get("train_step", 0)))
+    parts = {"sparse_to_dense_pool": strip_state_dict(ck["sparse_to_dense_pool_state_dict"], "s2d"),
+             "encoder": strip_state_dict(ck["encoder_state_dict"], "encoder"),
+             "decoder": strip_state_dict(ck["decoder_state_dict"], "decoder")}
+    tensors = convert(expected_from_torch_models("depth", cfg, parts), parts, "depth.", depth_source)
+    if pk is not None:
+        parts = {"encoder": strip_state_dict(pk["encoder_state_dict"], "encoder"),
+                 "decoder": strip_state_dict(pk["decoder_state_dict"], "decoder")}
+        tensors += convert(expected_from_torch_models("pose", cfg, parts), parts, "pose.", pose_source)
+        meta["source.pose"] = os.path.basename(pose_source)
+    return meta, tensors
+
+
 def import_checkpoints(depth_path, pose_path, model, dataset, output):
     import torch
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     import torch_models as tm
     cfg = tm.student_config(dataset) if model == "student" else tm.kbnet_config(dataset)
-    meta = {"format": "mondi-import", "source.depth": os.path.basename(depth_path)}
-    meta.update({"depth_net." + k: v for k, v in config_kv(cfg, model).items()})
     ck = torch.load(depth_path, map_location="cpu")
-    meta["step"] = str(int(ck.get("train_step", 0)))
-    parts = {"sparse_to_dense_pool": strip_state_dict(ck["sparse_to_dense_pool_state_dict"], "s2d"),
-             "encoder": strip_state_dict(ck["encoder_state_dict"], "encoder"),
-             "decoder": strip_state_dict(ck["decoder_state_dict"], "decoder")}
-    tensors = convert(expected_shapes(tm.DepthNet(cfg)), parts, "depth.", depth_path)
-    if pose_path:
-        pk = torch.load(pose_path, map_location="cpu")
-        parts = {"encoder": strip_state_dict(pk["encoder_state_dict"], "encoder"),
-                 "decoder": strip_state_dict(pk["decoder_state_dict"], "decoder")}
-        tensors += convert(expected_shapes(tm.PoseNet()), parts, "pose.", pose_path)
-        meta["source.pose"] = os.path.basename(pose_path)
+    pk = torch.load(pose_path, map_location="cpu") if pose_path else None
+    meta, tensors = convert_checkpoints(ck, pk, cfg, model, depth_path, pose_path)
     write_mondi(output, meta, tensors)
     print("wrote %s: %d tensors, %d parameters" % (output, len(tensors), sum(a.size for _, a in tensors)))
 
