@@ -168,20 +168,23 @@ def config_kv(c, name):
     }
 
 
-def convert_checkpoints(ck, pk, cfg, model, depth_source, pose_source=None):
+def convert_checkpoints(ck, pk, cfg, model, depth_source, pose_source=None, torch_shapes=True):
     """The conversion without file access: ck / pk are the loaded depth / pose checkpoint dicts (values torch
-    tensors or numpy arrays; pk may be None), cfg a tools/torch_models.py configuration. Returns (meta, tensors)."""
+    tensors or numpy arrays; pk may be None), cfg a tools/torch_models.py configuration. Returns (meta, tensors).
+    The expected shapes come from tools/torch_models.py when torch_shapes and torch is importable, else from
+    the arrays themselves."""
+    expected = expected_from_torch_models if torch_shapes else (lambda kind, cfg, parts: shapes_of(parts))
     meta = {"format": "mondi-import", "source.depth": os.path.basename(depth_source)}
     meta.update({"depth_net." + k: v for k, v in config_kv(cfg, model).items()})
     meta["step"] = str(int(ck.get("train_step", 0)))
     parts = {"sparse_to_dense_pool": strip_state_dict(ck["sparse_to_dense_pool_state_dict"], "s2d"),
              "encoder": strip_state_dict(ck["encoder_state_dict"], "encoder"),
              "decoder": strip_state_dict(ck["decoder_state_dict"], "decoder")}
-    tensors = convert(expected_from_torch_models("depth", cfg, parts), parts, "depth.", depth_source)
+    tensors = convert(expected("depth", cfg, parts), parts, "depth.", depth_source)
     if pk is not None:
         parts = {"encoder": strip_state_dict(pk["encoder_state_dict"], "encoder"),
                  "decoder": strip_state_dict(pk["decoder_state_dict"], "decoder")}
-        tensors += convert(expected_from_torch_models("pose", cfg, parts), parts, "pose.", pose_source)
+        tensors += convert(expected("pose", cfg, parts), parts, "pose.", pose_source)
         meta["source.pose"] = os.path.basename(pose_source)
     return meta, tensors
 
