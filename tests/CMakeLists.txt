@@ -32,3 +32,16 @@ if(MONDI_MPI AND MPI_C_FOUND)
 else()
   target_compile_definitions(test_mpi PRIVATE MONDI_MPIEXEC="")
 endif()
+
+# tools/export_torch_checkpoint.py round trip (numpy only, no torch): checkpoints built from the parameter
+# lists of `mondi model-info` -> reference PyTorch layout -> back through tools/import_torch_checkpoint.py.
+set(MONDI_TEST_PYTHON3 /usr/bin/python3 CACHE FILEPATH "Python 3 with numpy for the Python tool tests (absent or without numpy: not registered)")
+if(TARGET mondi AND EXISTS "${MONDI_TEST_PYTHON3}")
+  execute_process(COMMAND "${MONDI_TEST_PYTHON3}" -c "import numpy" RESULT_VARIABLE mondi_py_numpy OUTPUT_QUIET ERROR_QUIET)
+  if(mondi_py_numpy EQUAL 0)
+    add_test(NAME test_torch_export_roundtrip
+             COMMAND "${MONDI_TEST_PYTHON3}" ${PROJECT_SOURCE_DIR}/tools/export_torch_checkpoint.py
+                     --roundtrip_selftest ${CMAKE_CURRENT_BINARY_DIR}/torch_export_roundtrip --mondi_bin $<TARGET_FILE:mondi>)
+    set_tests_properties(test_torch_export_roundtrip PROPERTIES TIMEOUT 300)
+  endif()
+endif()

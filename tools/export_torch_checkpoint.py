@@ -406,6 +406,7 @@ def roundtrip_selftest(out_dir, mondi_bin):
         except Refused:
             continue
         raise AssertionError("%s=%s was not refused" % (key, value))
+    assert "torch" not in sys.modules, "the round trip must not need torch"
     print("roundtrip selftest ok: %s" % out_dir)
 
 
