@@ -23,7 +23,8 @@ Layout written (what the reference modules save and load with strict load_state_
 Refused (message, exit 1): a configuration the reference networks cannot build: activation other than
 leaky_relu with slope 0.2, reference_intrinsics_bug=0 (the reference always scales K that way),
 fused_filters != image_filters, for KBNet anything but one conv per level and no depthwise-separable
-level; non-float32 tensors; tensors other than depth.*, pose.*, adam_*.
+level; non-float32 tensors; tensors other than depth.*, pose.* and the trainer's bookkeeping (adam_*,
+stats.*, which the reference checkpoint has no place for and which are left out).
 
 The mapping works on numpy arrays; torch is imported only to save (and, when present, to check the result
 against tools/torch_models.py through the import script).
@@ -53,6 +54,7 @@ DEPTH_PARTS = ("sparse_to_dense_pool", "encoder", "decoder")
 POSE_PARTS = ("encoder", "decoder")
 BN_ORDER = ("weight", "bias", "running_mean", "running_var", "num_batches_tracked")
 FLOAT_KEYS = ("min_depth", "max_depth", "leaky_slope")
+IGNORED = ("adam_", "stats.")  # optimiser moments and trainer statistics: not part of the networks
 INT_LIST_KEYS = ("min_pool_sizes", "max_pool_sizes", "image_filters", "depth_filters", "fused_filters",
                  "convs_per_level", "backprojection_levels", "depthwise_separable_levels", "decoder_filters")
 
@@ -189,7 +191,7 @@ def split_parts(tensors, prefix, parts, source):
 def to_reference(meta, tensors, source, step=None):
     """-> (cfg, kwargs, depth checkpoint dict, pose checkpoint dict or None, step); values numpy arrays."""
     for name, _ in tensors:
-        if not (name.startswith("depth.") or name.startswith("pose.") or name.startswith("adam_")):
+        if not (name.startswith("depth.") or name.startswith("pose.") or name.startswith(IGNORED)):
             raise Refused("%s: unexpected tensor '%s'" % (source, name))
     cfg = config_from_meta(meta, source)
     kw = reference_kwargs(cfg, source)
@@ -218,7 +220,7 @@ def back_to_mondi(cfg, ck, pk, step, torch_shapes):
 
 def compare(meta, tensors, meta2, tensors2, what):
     """Every depth./pose. tensor bit for bit (dtype, shape, bytes), the step, every depth_net.* value."""
-    src = collections.OrderedDict((n, a) for n, a in tensors if not n.startswith("adam_"))
+    src = collections.OrderedDict((n, a) for n, a in tensors if not n.startswith(IGNORED))
     got = dict(tensors2)
     if set(src) != set(got):
         raise AssertionError("%s: tensor names differ: only in source %s, only after the round trip %s"
@@ -364,7 +366,8 @@ def make_checkpoint(path, mondi_bin, model, with_pose, seed, step):
         tensors += synthetic_values(pose_params, "pose.", rng)
         meta["adam_pose.steps"] = str(step)
     n = sum(a.size for name, a in tensors if name.startswith("depth."))
-    tensors += [("adam_depth.m", np.zeros(n, np.float32)), ("adam_depth.v", np.zeros(n, np.float32))]
+    tensors += [("adam_depth.m", np.zeros(n, np.float32)), ("adam_depth.v", np.zeros(n, np.float32)),
+                ("stats.depth_bin_wins", np.zeros((4, 3), np.float64))]  # as train/trainer_checkpoint.cpp
     imp.write_mondi(path, meta, tensors)
     return path
 
