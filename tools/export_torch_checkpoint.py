@@ -6,7 +6,8 @@ into the checkpoint files of the reference PyTorch code, the inverse of tools/im
       writes exported/depth_model-<step>.pth (train_step, sparse_to_dense_pool_state_dict, encoder_state_dict,
       decoder_state_dict) and, when the checkpoint holds pose.* tensors, exported/pose_model-<step>.pth
       (train_step, encoder_state_dict, decoder_state_dict); <step> is the checkpoint's `step` unless --step
-      is given. Prints the reference command-line flags that rebuild the depth network. The student goes to
+      is given. Prints the reference command-line flags that rebuild the depth network. --legacy_serialization
+      writes torch's pre-1.6 (non-zip) format, for the torch 1.3 environment the KBNet README lists. The student goes to
       alexklwong/mondi-python (src/mondi_model.py, --encoder_type kbnet --decoder_type kbnet), KBNet to
       alexklwong/calibrated-backprojection-network (src/kbnet_model.py), PoseNet to mondi-python's
       src/posenet_model.py (encoder_type resnet18, as src/mondi.py builds it).
@@ -285,15 +286,18 @@ def to_torch(sd):
     return out
 
 
-def save_pth(path, ck):
+def save_pth(path, ck, legacy=False):
     import torch
     obj = {k: (to_torch(v) if isinstance(v, dict) else v) for k, v in ck.items()}
     tmp = "%s.tmp%d" % (path, os.getpid())
-    torch.save(obj, tmp)
+    if legacy:
+        torch.save(obj, tmp, _use_new_zipfile_serialization=False)
+    else:
+        torch.save(obj, tmp)
     os.replace(tmp, path)
 
 
-def export(checkpoint, output_dir, step=None):
+def export(checkpoint, output_dir, step=None, legacy=False):
     meta, tensors = imp.read_mondi(checkpoint)
     cfg, kw, ck, pk, step = to_reference(meta, tensors, checkpoint, step)
     # The result converted back with the import script must give the same tensors (with torch present the
@@ -304,11 +308,11 @@ def export(checkpoint, output_dir, step=None):
     os.makedirs(output_dir, exist_ok=True)
     written = []
     path = os.path.join(output_dir, "depth_model-%d.pth" % step)
-    save_pth(path, ck)
+    save_pth(path, ck, legacy)
     written.append(path)
     if pk is not None:
         path = os.path.join(output_dir, "pose_model-%d.pth" % step)
-        save_pth(path, pk)
+        save_pth(path, pk, legacy)
         written.append(path)
     repo = "alexklwong/mondi-python src/run_mondi.py" if cfg["name"] == "student" else \
         "alexklwong/calibrated-backprojection-network src/run_kbnet.py"
@@ -418,6 +422,8 @@ def main():
     ap.add_argument("--checkpoint", help=".mondi checkpoint to export")
     ap.add_argument("--output_dir", help="folder for depth_model-<step>.pth [and pose_model-<step>.pth]")
     ap.add_argument("--step", type=int, help="step in the file names and train_step (default: the checkpoint's)")
+    ap.add_argument("--legacy_serialization", action="store_true",
+                    help="torch's pre-1.6 file format (for torch < 1.6, e.g. the KBNet README's torch 1.3)")
     ap.add_argument("--roundtrip_selftest", metavar="OUT_DIR")
     ap.add_argument("--mondi_bin", default="build/mondi", help="with --roundtrip_selftest: the mondi binary")
     a = ap.parse_args()
@@ -426,7 +432,7 @@ def main():
             return roundtrip_selftest(a.roundtrip_selftest, a.mondi_bin)
         if not a.checkpoint or not a.output_dir:
             ap.error("--checkpoint and --output_dir are required")
-        export(a.checkpoint, a.output_dir, a.step)
+        export(a.checkpoint, a.output_dir, a.step, a.legacy_serialization)
     except Refused as e:
         print("error: %s" % e, file=sys.stderr)
         return 1
