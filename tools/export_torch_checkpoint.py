@@ -165,8 +165,7 @@ def reference_state_dict(named):
             leaves["num_batches_tracked"] = np.array(0, dtype=np.int64)
         for leaf, a in leaves.items():
             sd["module.%s.%s" % (mod, leaf)] = to_oihw(a)
-        ds = mod.endswith("conv_depthwise") or mod.endswith("conv_pointwise")
-        if ds and mod.endswith("conv_pointwise"):
+        if mod.endswith("conv_pointwise"):
             base = mod[:-len("conv_pointwise")]
             dw, pw = "module.%sconv_depthwise.weight" % base, "module.%sconv_pointwise.weight" % base
             if dw in sd and pw in sd:  # net_utils.DepthwiseSeparableConv2d: self.conv = Sequential(dw, pw)
