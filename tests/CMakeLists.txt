@@ -19,6 +19,23 @@ foreach(src ${test_srcs})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
 endforeach()
 
+# The longest tests start first so `ctest -j` overlaps them with the rest (a clean clone has no cost data
+# of earlier runs; the costs are their seconds under the sanitizers); under ASan + UBSan test_mpi takes about 10 minutes and test_train about 8 on 2 cores,
+# so they get a wider timeout than the 15 minutes every other test has.
+foreach(name_cost test_mpi:600 test_train:500 test_robustness:150 test_reference_layout:120 test_cli:110)
+  string(REPLACE ":" ";" pair ${name_cost})
+  list(GET pair 0 name)
+  list(GET pair 1 cost)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${cost})
+  endif()
+endforeach()
+foreach(name test_mpi test_train)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 2400)
+  endif()
+endforeach()
+
 # These drive the built `mondi` binary the way a user does (tests/cli_fixture.h).
 foreach(name test_cli test_cli_pictures test_robustness test_mpi test_import_lidar test_reference_layout)
   if(TARGET mondi AND TARGET ${name})
