@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace mondi::cli_test {
 
@@ -105,6 +106,19 @@ inline std::string void_train_flags(const std::filesystem::path& out) {
          "_ground_truth_60.txt --n_height 64 --n_width 96 --n_batch 2 --min_pool_sizes_sparse_to_dense_pool 5 7 "
          "--max_pool_sizes_sparse_to_dense_pool 9 --seed 2 --checkpoint_path " +
          out.string();
+}
+
+// The `mondi train` flags of KITTI camera c (0 = left, 1 = right) from lists named
+// <prefix>{images,sparse_depth,intrinsics,focal_length_baseline}_<side>.txt, teachers
+// <prefix>teacher_output_<side>-<model>.txt, as the reference setup scripts name them.
+inline std::string kitti_camera_flags(const std::string& prefix, int c, const std::vector<std::string>& teachers) {
+  const std::string s = c == 0 ? "left" : "right", i = std::to_string(c);
+  std::string f = " --train_image" + i + "_path " + prefix + "images_" + s + ".txt --train_sparse_depth" + i + "_path " +
+                  prefix + "sparse_depth_" + s + ".txt --train_intrinsics" + i + "_path " + prefix + "intrinsics_" + s +
+                  ".txt --train_focal_length_baseline" + i + "_path " + prefix + "focal_length_baseline_" + s +
+                  ".txt --train_teacher_output" + i + "_paths";
+  for (const auto& t : teachers) f += " " + prefix + "teacher_output_" + s + "-" + t + ".txt";
+  return f;
 }
 
 // A 4-step monitored-distillation run on the VOID-style set (trained once, shared by the test cases).

@@ -7,10 +7,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <set>
 #include <string>
 
+#include "data_fixture.h"
 #include "engine/bitmap_font.h"
 #include "engine/canvas.h"
 #include "engine/line_chart.h"
@@ -20,6 +20,7 @@
 
 using namespace mondi;
 namespace fs = std::filesystem;
+using data::testing::error_of;
 
 namespace {
 
@@ -35,15 +36,6 @@ fs::path write_text(const std::string& name, const std::string& text) {
   const fs::path p = tmp_dir() / name;
   std::ofstream(p) << text;
   return p;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
 }
 
 Tensor filled(int64_t H, int64_t W, float v) {

@@ -94,14 +94,7 @@ TEST_CASE("KITTI-style stereo + monocular training with the left/right swap runs
        "sparse_depth_" + s + ".txt --output_path " + (d / ("teachers_" + s)).string() + " --output_list_prefix " +
        k + "teacher_output_" + s);
   }
-  auto cam = [&](int c) {
-    const std::string s = c == 0 ? "left" : "right", i = std::to_string(c);
-    return " --train_image" + i + "_path " + k + "images_" + s + ".txt --train_sparse_depth" + i + "_path " + k +
-           "sparse_depth_" + s + ".txt --train_intrinsics" + i + "_path " + k + "intrinsics_" + s +
-           ".txt --train_focal_length_baseline" + i + "_path " + k + "focal_length_baseline_" + s +
-           ".txt --train_teacher_output" + i + "_paths " + k + "teacher_output_" + s + "-nearest.txt " + k +
-           "teacher_output_" + s + "-ip_basic.txt";
-  };
+  auto cam = [&](int c) { return kitti_camera_flags(k, c, {"nearest", "ip_basic"}); };
   const fs::path run_dir = work() / "run_kitti";
   ok("train --dataset kitti --supervision_types monocular stereo --augmentation_random_swap" + cam(0) + cam(1) +
      " --n_height 64 --n_width 208 --n_batch 2 --min_pool_sizes_sparse_to_dense_pool 5 7"

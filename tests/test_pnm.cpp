@@ -5,7 +5,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -17,6 +16,7 @@
 
 using namespace mondi;
 namespace fs = std::filesystem;
+using data::testing::error_of;
 
 namespace {
 
@@ -34,15 +34,6 @@ std::string binary_pnm(char kind, int W, int H, int maxval, const std::vector<in
     b += char(s & 0xFF);
   }
   return b;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

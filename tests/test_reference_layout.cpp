@@ -192,14 +192,7 @@ TEST_CASE("reference KITTI layout: stereo training and validation read the setup
     for (const auto& [what, entries] : lists) write_list(R / ("validation/kitti/kitti_val_" + what + ".txt"), entries);
   }
   const std::string k = (R / "training/kitti/kitti_train_nonstatic_").string(), v = (R / "validation/kitti/kitti_val_").string();
-  auto cam = [&](int c) {
-    const std::string s = c == 0 ? "left" : "right", i = std::to_string(c);
-    return " --train_image" + i + "_path " + k + "images_" + s + ".txt --train_sparse_depth" + i + "_path " + k +
-           "sparse_depth_" + s + ".txt --train_intrinsics" + i + "_path " + k + "intrinsics_" + s +
-           ".txt --train_focal_length_baseline" + i + "_path " + k + "focal_length_baseline_" + s +
-           ".txt --train_teacher_output" + i + "_paths " + k + "teacher_output_" + s + "-enet.txt " + k +
-           "teacher_output_" + s + "-nlspn.txt";
-  };
+  auto cam = [&](int c) { return kitti_camera_flags(k, c, {"enet", "nlspn"}); };
   const fs::path run = work() / "ref_kitti_run";
   ok_in(elsewhere, "train --dataset kitti --supervision_types monocular stereo" + cam(0) + cam(1) + " --val_image_path " + v +
                        "image.txt --val_sparse_depth_path " + v + "sparse_depth.txt --val_intrinsics_path " + v +

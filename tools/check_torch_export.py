@@ -55,21 +55,9 @@ def import_reference(checkout):
     sys.path.insert(0, src)
 
 
-def write_inputs(d):
-    from PIL import Image
-    fx = os.path.join(HERE, "..", "tests", "fixtures", "models")
-    img8 = np.round(np.load(os.path.join(fx, "image.npy"))[0] * 255).astype(np.uint8)
-    z16 = np.floor(np.load(os.path.join(fx, "sparse_depth.npy"))[0, :, :, 0] * 256).astype(np.uint16)
-    K = np.load(os.path.join(fx, "K.npy"))
-    Image.fromarray(img8).save(os.path.join(d, "image.png"))
-    Image.fromarray(z16).save(os.path.join(d, "sparse.png"))
-    np.savetxt(os.path.join(d, "K.txt"), K[0])
-    return img8, z16, K
-
-
 def check_depth(cfg, kw, depth_pth, checkpoint, mondi_bin, work, tol):
     import torch
-    img8, z16, K = write_inputs(work)
+    img8, z16, K = imp.write_parity_inputs(work)
     out = os.path.join(work, "infer")
     subprocess.run([mondi_bin, "infer", "--checkpoint", checkpoint, "--image", os.path.join(work, "image.png"),
                     "--sparse_depth", os.path.join(work, "sparse.png"), "--intrinsics", os.path.join(work, "K.txt"),

@@ -51,14 +51,7 @@ int run(const std::vector<std::string>& args) {
   corners.options.n_points = n_points;
   data::PathList images = data::read_path_list(image_list, root), depths = data::read_path_list(depth_list, root);
   data::check_aligned(images, depths);
-  // The depth the lidar and uniform patterns sample from: 0 beyond --max_point_depth (the corner sampler caps itself).
-  auto within_cap = [&](const Tensor& gt) {
-    Tensor d = gt.clone();
-    if (corners.options.max_depth > 0)
-      for (int64_t k = 0; k < d.numel(); ++k)
-        if (d.data<float>()[k] > corners.options.max_depth) d.data<float>()[k] = 0;
-    return d;
-  };
+  auto within_cap = [&](const Tensor& gt) { return data::samplable_depth(gt, corners.options.max_depth); };
   fs::create_directories(fs::path(out_dir) / "image");
   fs::create_directories(fs::path(out_dir) / "sparse_depth");
   fs::create_directories(fs::path(out_dir) / "ground_truth");

@@ -179,10 +179,12 @@ int run(const std::vector<std::string>& args) {
     const fs::path r = fs::absolute(p).lexically_normal().lexically_relative(root_abs);
     return !r.empty() && *r.begin() != "..";
   };
+  std::map<std::string, bool> list_under_root;
+  for (auto* t : run_list) list_under_root[t->name] = under_root(list_file(t->name));
   for (std::size_t i = 0; i < sparse.size(); ++i)
     for (auto* t : run_list) {
       const std::string out = (fs::path(out_dir) / t->name / rel[i]).string();
-      const std::string entry = under_root(list_file(t->name)) && under_root(out)
+      const std::string entry = list_under_root[t->name] && under_root(out)
                                     ? fs::absolute(out).lexically_normal().lexically_relative(root_abs).generic_string()
                                     : fs::absolute(out).lexically_normal().string();
       written[t->name].push_back(entry);

@@ -201,6 +201,20 @@ def import_checkpoints(depth_path, pose_path, model, dataset, output):
     print("wrote %s: %d tensors, %d parameters" % (output, len(tensors), sum(a.size for _, a in tensors)))
 
 
+def write_parity_inputs(out_dir):
+    """The model parity fixture quantised to the encodings `mondi infer` reads: out_dir/image.png (8-bit),
+    sparse.png (16-bit, metres x 256), K.txt. Returns (image uint8 HxWx3, sparse uint16 HxW, K [1][3][3])."""
+    from PIL import Image
+    fx = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "fixtures", "models")
+    img8 = np.round(np.load(os.path.join(fx, "image.npy"))[0] * 255).astype(np.uint8)
+    z16 = np.floor(np.load(os.path.join(fx, "sparse_depth.npy"))[0, :, :, 0] * 256).astype(np.uint16)
+    K = np.load(os.path.join(fx, "K.npy"))
+    Image.fromarray(img8).save(os.path.join(out_dir, "image.png"))
+    Image.fromarray(z16).save(os.path.join(out_dir, "sparse.png"))
+    np.savetxt(os.path.join(out_dir, "K.txt"), K[0])
+    return img8, z16, K
+
+
 def selftest(out_dir):
     import torch
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -235,14 +249,7 @@ def selftest(out_dir):
         assert np.array_equal(got["depth." + k], to_hwio(v.numpy())), k
     assert sum(a.size for n, a in tensors if n.startswith("depth.")) == 5332463
     # Inputs for `mondi infer`: the parity fixture quantised to the PNG encodings, and the torch output on them.
-    from PIL import Image
-    fx = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "fixtures", "models")
-    img8 = np.round(np.load(os.path.join(fx, "image.npy"))[0] * 255).astype(np.uint8)
-    z16 = np.floor(np.load(os.path.join(fx, "sparse_depth.npy"))[0, :, :, 0] * 256).astype(np.uint16)
-    K = np.load(os.path.join(fx, "K.npy"))
-    Image.fromarray(img8).save(os.path.join(out_dir, "image.png"))
-    Image.fromarray(z16).save(os.path.join(out_dir, "sparse.png"))
-    np.savetxt(os.path.join(out_dir, "K.txt"), K[0])
+    img8, z16, K = write_parity_inputs(out_dir)
     z = z16.astype(np.float32)[None, :, :, None] / 256
     with torch.no_grad():
         d = net(tm.nchw(img8.astype(np.float32)[None] / 255), tm.nchw(z), tm.nchw((z > 0).astype(np.float32)),

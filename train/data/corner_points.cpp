@@ -93,6 +93,14 @@ std::vector<int64_t> take_spaced(const std::vector<int64_t>& candidates, int64_t
   return kept;
 }
 
+Tensor samplable_depth(const Tensor& depth, double max_depth) {
+  Tensor z = depth.to(DType::F32).clone();
+  float* d = z.data<float>();
+  for (int64_t i = 0; i < z.numel(); ++i)
+    if (!(d[i] > 0) || !std::isfinite(d[i]) || (max_depth > 0 && d[i] > max_depth)) d[i] = 0;
+  return z;
+}
+
 std::vector<int64_t> corner_point_order(const Tensor& image, const Tensor& depth, const CornerOptions& o,
                                         int64_t max_n) {
   if (image.rank() != 3 || image.dim(2) != 3 || depth.rank() != 2 || image.dim(0) != depth.dim(0) ||
@@ -102,13 +110,10 @@ std::vector<int64_t> corner_point_order(const Tensor& image, const Tensor& depth
   if (o.n_points < 0 || o.min_distance < 0 || max_n < 0 || !(o.max_depth >= 0))
     throw std::invalid_argument("corner sampler: negative n_points, min_distance, count or max_depth");
   const int64_t H = image.dim(0), W = image.dim(1), N = H * W;
-  Tensor z = depth.to(DType::F32).clone();
-  float* d = z.data<float>();
+  const Tensor z = samplable_depth(depth, o.max_depth);
+  const float* d = z.data<float>();
   int64_t n_valid = 0;
-  for (int64_t i = 0; i < N; ++i) {
-    if (!(d[i] > 0) || (o.max_depth > 0 && d[i] > o.max_depth)) d[i] = 0;
-    n_valid += d[i] > 0;
-  }
+  for (int64_t i = 0; i < N; ++i) n_valid += d[i] > 0;
   const std::vector<double> score = shi_tomasi_response(image.to(DType::F32), o.window);
   // Box5 has no response at the border; only a positive response counts as a corner there.
   const std::vector<int64_t> corners = corner_peaks(score, z, o.window == CornerWindow::Box5 ? 1e-9 : 0.0);

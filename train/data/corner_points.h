@@ -38,6 +38,10 @@ struct CornerOptions {
                            // and an RGB-D camera's far returns are mostly flying pixels
 };
 
+// depth with 0 wherever it is not a positive finite value ≤ max_depth (max_depth 0: no cap): the pixels a
+// sampler may take. Shared by every sparse pattern so they all obey one --max_point_depth.
+Tensor samplable_depth(const Tensor& depth, double max_depth);
+
 // The sampler's ranking: spaced corners in the greedy order, then (top_up) the unused corners and the
 // other valid pixels by decreasing response; at most `max_n` entries. Selecting k points keeps the first
 // k of it, so the selection for k is a subset of the selection for any larger count (nested subsets).
