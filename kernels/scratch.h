@@ -31,6 +31,8 @@ enum class ScratchSlot : int {
   WgradPadRows,            // conv2d.cpp backward-weights in place: zero-padded copies of edge rows
   WgradPartials,           // conv2d.cpp backward-weights: one partial weight gradient per pixel chunk
   DepthwiseWgradPartials,  // depthwise.cpp backward-weights: one partial per row chunk
+  TapColumnRows,           // conv2d_tap_columns.cpp: the row product U of one output row
+  TapColumnPanel,          // conv2d_tap_columns.cpp: the B rows of the input rows inside the image
   Count
 };
 

@@ -56,6 +56,11 @@ inline constexpr ConvCase kConvCases[] = {
     {"", 2, 6, 64, 5, 20, 3, 3, 2, 1, 1, kKernelTest},
     {"", 1, 5, 70, 12, 24, 5, 5, 1, 2, 1, kKernelTest},
     {"", 1, 4, 66, 8, 8, 3, 3, 2, 1, 1, kKernelTest},
+    // stride 1 with at most 16 output (forward) or input (backward-data) channels: the tap-column path
+    // (conv2d_tap_columns.h) on one-pixel-wide and one-row images, and a kernel wider than the image
+    {"", 1, 3, 1, 4, 6, 3, 3, 1, 1, 1, kKernelTest},
+    {"", 2, 1, 20, 16, 9, 3, 3, 1, 1, 1, kKernelTest},
+    {"", 1, 4, 3, 5, 2, 3, 5, 1, 2, 1, kKernelTest},
     // kernel rows of >= 2 vectors: backward_weights reads the patch rows of x in place
     {"", 2, 6, 7, 40, 24, 1, 1, 1, 0, 1, kKernelTest},
     {"", 1, 7, 9, 64, 50, 1, 1, 1, 0, 1, kKernelTest},
@@ -90,6 +95,14 @@ inline constexpr ConvCase kConvCases[] = {
     {"dw3x3_384-384_s2_56x72", 8, 56, 72, 384, 384, 3, 3, 2, 1, 384, kBench},
     {"conv1x1_99-96_s2_224x288", 8, 224, 288, 99, 96, 1, 1, 2, 0, 1, kBench},
     {"conv1x1_64-64_s1_112x144", 8, 112, 144, 64, 64, 1, 1, 1, 0, 1, kBench},
+    // the full-resolution layers of one 480×640 student inference (batch 1): few channels, one sample
+    {"conv3x3_3-48_s1_480x640_n1", 1, 480, 640, 3, 48, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_48-48_s2_480x640_n1", 1, 480, 640, 48, 48, 3, 3, 2, 1, 1, kBench},
+    {"conv3x3_8-16_s1_480x640_n1", 1, 480, 640, 8, 16, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_64-12_s1_480x640_n1", 1, 480, 640, 64, 12, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_12-12_s1_480x640_n1", 1, 480, 640, 12, 12, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_12-1_s1_480x640_n1", 1, 480, 640, 12, 1, 3, 3, 1, 1, 1, kBench},
+    {"conv1x1_8-8_s1_480x640_n1", 1, 480, 640, 8, 8, 1, 1, 1, 0, 1, kBench},
 };
 
 inline kernels::ConvGeom geom_of(const ConvCase& c) {
