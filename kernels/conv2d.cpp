@@ -11,6 +11,7 @@
 #include "kernels/conv2d.h"
 
 #include "kernels/conv2d_tap_columns.h"
+#include "kernels/conv2d_winograd.h"
 
 #include <algorithm>
 #include <vector>
@@ -71,6 +72,7 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y,
   }
   if (is_pointwise(g)) return sgemm(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, y, g.Cout, false, ep);
   if (use_tap_columns(g, g.Cout)) return conv2d_forward_tap_columns(g, x, w, y, ep);
+  if (use_winograd(g)) return conv2d_forward_winograd(g, x, w, y, ep);
   const int K = g.KH * g.KW * cig, s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const float* z = zeros(size_t(g.KW) * cig);
@@ -142,6 +144,7 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
   if (is_pointwise(g)) return sgemm_nt(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, g.Cout, dx, g.Cin, true);
   if (use_tap_columns(g, g.Cin)) return conv2d_backward_data_tap_columns(g, dy, w, dx);
+  if (use_winograd(g)) return conv2d_backward_data_winograd(g, dy, w, dx);
   const int s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const bool par = g.macs() > 2e5;

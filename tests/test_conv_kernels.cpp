@@ -125,7 +125,8 @@ TEST_CASE("fused activation: conv2d_forward with an epilogue equals the conv fol
 TEST_CASE("conv2d and depthwise kernels are bitwise independent of the thread count") {
   const std::vector<ConvGeom> gs = {geom(2, 23, 31, 16, 24, 3, 1, 1, 1), geom(2, 24, 30, 24, 40, 3, 2, 1, 1),
                                     geom(2, 23, 31, 20, 36, 1, 1, 0, 1), geom(2, 23, 31, 32, 32, 3, 2, 1, 32),
-                                    geom(1, 40, 40, 8, 12, 3, 1, 1, 2), geom(2, 23, 31, 24, 12, 3, 1, 1, 1)};
+                                    geom(1, 40, 40, 8, 12, 3, 1, 1, 2), geom(2, 23, 31, 24, 12, 3, 1, 1, 1),
+                                    geom(2, 23, 31, 40, 36, 3, 1, 1, 1)};
   const int saved = omp_get_max_threads();
   for (const ConvGeom& g : gs) {
     INFO(g.str());

@@ -61,6 +61,12 @@ inline constexpr ConvCase kConvCases[] = {
     {"", 1, 3, 1, 4, 6, 3, 3, 1, 1, 1, kKernelTest},
     {"", 2, 1, 20, 16, 9, 3, 3, 1, 1, 1, kKernelTest},
     {"", 1, 4, 3, 5, 2, 3, 5, 1, 2, 1, kKernelTest},
+    // stride-1 3×3 with at least 32 channels each way: Winograd F(2×2, 3×3) (conv2d_winograd.h), with
+    // odd and even output sizes, pads 0 and 2, channels off the vector width, two tile blocks in a row
+    {"", 2, 8, 10, 32, 48, 3, 3, 1, 1, 1, kKernelTest},
+    {"", 1, 9, 7, 40, 33, 3, 3, 1, 0, 1, kKernelTest},
+    {"", 1, 6, 5, 33, 32, 3, 3, 1, 2, 1, kKernelTest},
+    {"", 1, 5, 130, 48, 36, 3, 3, 1, 1, 1, kKernelTest},
     // kernel rows of >= 2 vectors: backward_weights reads the patch rows of x in place
     {"", 2, 6, 7, 40, 24, 1, 1, 1, 0, 1, kKernelTest},
     {"", 1, 7, 9, 64, 50, 1, 1, 1, 0, 1, kKernelTest},
@@ -103,6 +109,9 @@ inline constexpr ConvCase kConvCases[] = {
     {"conv3x3_12-12_s1_480x640_n1", 1, 480, 640, 12, 12, 3, 3, 1, 1, 1, kBench},
     {"conv3x3_12-1_s1_480x640_n1", 1, 480, 640, 12, 1, 3, 3, 1, 1, 1, kBench},
     {"conv1x1_8-8_s1_480x640_n1", 1, 480, 640, 8, 8, 1, 1, 1, 0, 1, kBench},
+    // the decoder's two largest layers at 480×640, batch 1
+    {"conv3x3_128-64_s1_240x320_n1", 1, 240, 320, 128, 64, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_256-128_s1_120x160_n1", 1, 120, 160, 256, 128, 3, 3, 1, 1, 1, kBench},
 };
 
 inline kernels::ConvGeom geom_of(const ConvCase& c) {
