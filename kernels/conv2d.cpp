@@ -72,7 +72,7 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y,
   }
   if (is_pointwise(g)) return sgemm(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, y, g.Cout, false, ep);
   if (use_tap_columns(g, g.Cout)) return conv2d_forward_tap_columns(g, x, w, y, ep);
-  if (use_winograd(g)) return conv2d_forward_winograd(g, x, w, y, ep);
+  if (use_winograd(g, Pass::Forward)) return conv2d_forward_winograd(g, x, w, y, ep);
   const int K = g.KH * g.KW * cig, s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const float* z = zeros(size_t(g.KW) * cig);
@@ -144,7 +144,7 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
   if (is_pointwise(g)) return sgemm_nt(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, g.Cout, dx, g.Cin, true);
   if (use_tap_columns(g, g.Cin)) return conv2d_backward_data_tap_columns(g, dy, w, dx);
-  if (use_winograd(g)) return conv2d_backward_data_winograd(g, dy, w, dx);
+  if (use_winograd(g, Pass::Data)) return conv2d_backward_data_winograd(g, dy, w, dx);
   const int s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const bool par = g.macs() > 2e5;
@@ -528,6 +528,7 @@ void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, 
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw) {
   g.validate();
   if (g.depthwise()) return depthwise_backward_weights(g, x, dy, dw);
+  if (use_winograd(g, Pass::Weights)) return conv2d_backward_weights_winograd(g, x, dy, dw);
   const WgradPlan pl(g);
   float* part = thread_scratch(ScratchSlot::WgradPartials).get(size_t(pl.nc * pl.wg));  // [ch][rows][cols]
   const bool par = g.macs() > 2e5;

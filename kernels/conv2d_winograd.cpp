@@ -11,7 +11,12 @@ namespace mondi::kernels::detail {
 
 namespace {
 
+// Below these sizes the weight transform and, for the weight gradient, its per-chunk partials cost more
+// than the saved multiplies (measured in the student's training step: 2-4x slower at 14x18 and 28x36
+// outputs with 256-768 channels, slower weight gradients at 56x72 with 384 channels).
 constexpr int kMinChannels = 32;
+constexpr long kMinTiles = 1000;         // forward, backward-data: about 64×64 outputs
+constexpr long kMinTilesWeights = 2000;  // backward-weights: about 90×90 outputs
 
 // in [N][Hin][Win][Ci] → out [N][Hout][Wout][Co]; out[r][q] reads in[r − pad + u][q − pad + t], u, t < 3.
 struct WinoConv {
@@ -67,6 +72,39 @@ inline void weight_transform(const float (&g)[3][3], float (&u)[16]) {
   }
 }
 
+// dm = A dy Aᵀ: the gradient reaching M from a tile's 2×2 output gradient.
+template <class T>
+inline void output_gradient_transform(const T (&dy)[2][2], T (&dm)[16]) {
+  T r[4][2];
+  for (int q = 0; q < 2; ++q) {
+    r[0][q] = dy[0][q];
+    r[1][q] = dy[0][q] + dy[1][q];
+    r[2][q] = dy[0][q] - dy[1][q];
+    r[3][q] = T(0.f) - dy[1][q];
+  }
+  for (int a = 0; a < 4; ++a) {
+    dm[4 * a + 0] = r[a][0];
+    dm[4 * a + 1] = r[a][0] + r[a][1];
+    dm[4 * a + 2] = r[a][0] - r[a][1];
+    dm[4 * a + 3] = T(0.f) - r[a][1];
+  }
+}
+
+// dg = Gᵀ du G: the gradient reaching the 3×3 kernel from that of U = G g Gᵀ.
+inline void weight_gradient_transform(const float (&du)[16], float (&dg)[3][3]) {
+  float s[3][4];
+  for (int b = 0; b < 4; ++b) {
+    s[0][b] = du[b] + 0.5f * (du[4 + b] + du[8 + b]);
+    s[1][b] = 0.5f * (du[4 + b] - du[8 + b]);
+    s[2][b] = 0.5f * (du[4 + b] + du[8 + b]) + du[12 + b];
+  }
+  for (int u = 0; u < 3; ++u) {
+    dg[u][0] = s[u][0] + 0.5f * (s[u][1] + s[u][2]);
+    dg[u][1] = 0.5f * (s[u][1] - s[u][2]);
+    dg[u][2] = 0.5f * (s[u][1] + s[u][2]) + s[u][3];
+  }
+}
+
 // Vector lanes or one float, with the same loads and stores.
 inline vfloat load(const float* p, vfloat) { return vfloat::load_unaligned(p); }
 inline float load(const float* p, float) { return *p; }
@@ -74,6 +112,47 @@ inline void store(float* p, vfloat v) { v.store_unaligned(p); }
 inline void store(float* p, float v) { *p = v; }
 inline vfloat act(const Epilogue& ep, vfloat v) { return activate(ep, v); }
 inline float act(const Epilogue& ep, float v) { return ep.apply(v); }
+
+// The tiles of all images in one flat order: tile f is (n, ty, tx), 2×2 outputs from (2ty, 2tx).
+struct Tiles {
+  int th, tw;
+  long count;
+  Tiles(const WinoConv& wc, int N) : th((wc.Hout + 1) / 2), tw((wc.Wout + 1) / 2), count(long(N) * th * tw) {}
+  int n(long f) const { return int(f / (long(th) * tw)); }
+  int ty(long f) const { return int(f / tw % th); }
+  int tx(long f) const { return int(f % tw); }
+};
+
+// V[ξ][t][i] = (Bᵀ d B)_ξ for the 4×4 input patches d of tiles f0 .. f0 + nt − 1 (rows kT apart per ξ);
+// pixels outside the image read as zero.
+void transform_tiles(const WinoConv& wc, const Tiles& tl, const float* in, long f0, int nt, int kT, const float* z,
+                     float* V) {
+  const int Ci = wc.Ci;
+  for (int t = 0; t < nt; ++t) {
+    const int n = tl.n(f0 + t), iy0 = 2 * tl.ty(f0 + t) - wc.pad, ix0 = 2 * tl.tx(f0 + t) - wc.pad;
+    const float* px[4][4];
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) {
+        const int iy = iy0 + a, ix = ix0 + b;
+        px[a][b] = iy >= 0 && iy < wc.Hin && ix >= 0 && ix < wc.Win ? in + ((long(n) * wc.Hin + iy) * wc.Win + ix) * Ci
+                                                                   : z;
+      }
+    auto chunk = [&](int i, auto lanes) {
+      using T = decltype(lanes);
+      T d[4][4], v[16];
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b) d[a][b] = load(px[a][b] + i, lanes);
+      input_transform(d, v);
+      for (int xi = 0; xi < 16; ++xi) store(V + (long(xi) * kT + t) * Ci + i, v[xi]);
+    };
+    int i = 0;
+    for (; i + L <= Ci; i += L) chunk(i, vfloat(0.f));
+    for (; i < Ci; ++i) chunk(i, 0.f);
+  }
+}
+
+// Tiles per work item, so that V and M (or the packed dM) of one item stay within the L2 cache.
+int tiles_per_item(int Ci, int Co) { return Ci + Co <= 384 ? 48 : 24; }
 
 // weight(u, t, i, c) multiplies in[n, r − pad + u, q − pad + t, i] into out[n, r, q, c].
 template <class Weight>
@@ -87,50 +166,35 @@ void run_winograd(const WinoConv& wc, const float* in, Weight weight, float* out
   for (int p = 0; p < np; ++p) poff[p + 1] = poff[p] + long(Ci) * panels[p].nr();
   const long per_xi = poff[np];
   float* U = thread_scratch(ScratchSlot::ConvWeightPanels).get(size_t(16 * per_xi));
-  std::fill(U, U + 16 * per_xi, 0.f);
-  for (int p = 0; p < np; ++p)
-    for (int c = panels[p].n0; c < panels[p].n0 + panels[p].ncols; ++c)
-      for (int i = 0; i < Ci; ++i) {
-        float g[3][3], u[16];
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) g[a][b] = weight(a, b, i, c);
-        weight_transform(g, u);
-        for (int xi = 0; xi < 16; ++xi) U[xi * per_xi + poff[p] + long(i) * panels[p].nr() + (c - panels[p].n0)] = u[xi];
+  const bool par_u = 16.0 * Ci * Co > 1e5;
+#pragma omp parallel for schedule(static) if (par_u)
+  for (int i = 0; i < Ci; ++i)
+    for (int p = 0; p < np; ++p) {
+      const Panel& pn = panels[p];
+      float* row = U + poff[p] + long(i) * pn.nr();  // row i of panel p for ξ = 0; ξ adds per_xi
+      for (int col = 0; col < pn.nr(); ++col) {
+        float g[3][3], u[16] = {};
+        if (col < pn.ncols) {
+          for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b) g[a][b] = weight(a, b, i, pn.n0 + col);
+          weight_transform(g, u);
+        }
+        for (int xi = 0; xi < 16; ++xi) row[xi * per_xi + col] = u[xi];
       }
+    }
 
-  const int th = (wc.Hout + 1) / 2, tw = (wc.Wout + 1) / 2;
-  const int kT = Ci + Co <= 384 ? 48 : 24;  // tiles per work item: V and M stay within the L2 cache
-  const int nb = (tw + kT - 1) / kT, items = wc.N * th * nb;
+  const Tiles tl(wc, wc.N);
+  const int kT = tiles_per_item(Ci, Co);
+  const long items = (tl.count + kT - 1) / kT;
   const float* z = zeros(size_t(Ci));
-  const bool par = 36.0 * wc.N * th * tw * Ci * Co > 2e5;
+  const bool par = 36.0 * tl.count * Ci * Co > 2e5;
 #pragma omp parallel for schedule(dynamic, 1) if (par)
-  for (int it = 0; it < items; ++it) {
-    const int n = it / (th * nb), ty = it / nb % th, t0 = it % nb * kT, nt = std::min(kT, tw - t0);
+  for (long it = 0; it < items; ++it) {
+    const long f0 = it * kT;
+    const int nt = int(std::min<long>(kT, tl.count - f0));
     float* V = thread_scratch(ScratchSlot::WinogradTiles).get(size_t(16) * kT * Ci);
     float* M = thread_scratch(ScratchSlot::WinogradProducts).get(size_t(16) * kT * Co);
-    const int iy0 = 2 * ty - wc.pad;
-    for (int t = 0; t < nt; ++t) {
-      const int ix0 = 2 * (t0 + t) - wc.pad;
-      const float* px[4][4];
-      for (int a = 0; a < 4; ++a)
-        for (int b = 0; b < 4; ++b) {
-          const int iy = iy0 + a, ix = ix0 + b;
-          px[a][b] = iy >= 0 && iy < wc.Hin && ix >= 0 && ix < wc.Win
-                         ? in + ((long(n) * wc.Hin + iy) * wc.Win + ix) * Ci
-                         : z;
-        }
-      auto chunk = [&](int i, auto lanes) {
-        using T = decltype(lanes);
-        T d[4][4], v[16];
-        for (int a = 0; a < 4; ++a)
-          for (int b = 0; b < 4; ++b) d[a][b] = load(px[a][b] + i, lanes);
-        input_transform(d, v);
-        for (int xi = 0; xi < 16; ++xi) store(V + (long(xi) * kT + t) * Ci + i, v[xi]);
-      };
-      int i = 0;
-      for (; i + L <= Ci; i += L) chunk(i, vfloat(0.f));
-      for (; i < Ci; ++i) chunk(i, 0.f);
-    }
+    transform_tiles(wc, tl, in, f0, nt, kT, z, V);
     for (int xi = 0; xi < 16; ++xi)
       for (int p = 0; p < np; ++p) {
         const Panel& pn = panels[p];
@@ -147,7 +211,7 @@ void run_winograd(const WinoConv& wc, const float* in, Weight weight, float* out
         }
       }
     for (int t = 0; t < nt; ++t) {
-      const int ox0 = 2 * (t0 + t), oy0 = 2 * ty;
+      const int n = tl.n(f0 + t), oy0 = 2 * tl.ty(f0 + t), ox0 = 2 * tl.tx(f0 + t);
       auto chunk = [&](int c, auto lanes) {
         using T = decltype(lanes);
         T m[16], y[2][2];
@@ -168,9 +232,11 @@ void run_winograd(const WinoConv& wc, const float* in, Weight weight, float* out
 
 }  // namespace
 
-bool use_winograd(const ConvGeom& g) {
-  return g.groups == 1 && g.stride == 1 && g.KH == 3 && g.KW == 3 && g.Cin >= kMinChannels &&
-         g.Cout >= kMinChannels;
+bool use_winograd(const ConvGeom& g, Pass pass) {
+  if (g.groups != 1 || g.stride != 1 || g.KH != 3 || g.KW != 3 || g.Cin < kMinChannels || g.Cout < kMinChannels)
+    return false;
+  const long tiles = long(g.N) * ((g.Ho() + 1) / 2) * ((g.Wo() + 1) / 2);
+  return tiles >= (pass == Pass::Weights ? kMinTilesWeights : kMinTiles);
 }
 
 void conv2d_forward_winograd(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep) {
@@ -186,6 +252,95 @@ void conv2d_backward_data_winograd(const ConvGeom& g, const float* dy, const flo
   run_winograd(
       wc, dy, [=](int u, int t, int co, int ci) { return w[((long(2 - u) * 3 + (2 - t)) * Ci + ci) * Co + co]; },
       dx, true, Epilogue{});
+}
+
+// dw[u][t][i][c] += Σ_tiles (Gᵀ [ (A dY Aᵀ) ⊙ (Bᵀ d B) ] G)[u][t], the adjoint of the forward product:
+// for each ξ, dU_ξ[i][c] = Σ_tiles V_ξ[tile][i] · dM_ξ[tile][c], a GEMM reducing over tiles. The work
+// items (tile runs, as in the forward pass) are split into nc chunks fixed by the shape; each chunk sums
+// its items in order into its own partial dU, and the partials are added in chunk order.
+void conv2d_backward_weights_winograd(const ConvGeom& g, const float* x, const float* dy, float* dw) {
+  const WinoConv wc{g.N, g.H, g.W, g.Cin, g.Ho(), g.Wo(), g.Cout, g.pad};
+  const int Ci = g.Cin, Co = g.Cout;
+  const std::vector<Panel> panels = make_panels(Co);
+  const int np = int(panels.size());
+  const Tiles tl(wc, wc.N);
+  const int kT = 2 * tiles_per_item(Ci, Co);  // the reduction length of one micro-kernel call
+  const long items = (tl.count + kT - 1) / kT;
+  const long S = 16L * Ci * Co;  // floats of one partial dU [ξ][i][c]
+  const int nc = int(std::max<long>(1, std::min<long>({items, 8L, (1L << 23) / S})));
+  float* part = thread_scratch(ScratchSlot::WinogradPartials).get(size_t(nc * S));
+  long dm_len = 0;  // packed dM: [ξ][panel][kT][nr]
+  std::vector<long> doff(np + 1, 0);
+  for (int p = 0; p < np; ++p) doff[p + 1] = doff[p] + long(kT) * panels[p].nr();
+  dm_len = 16 * doff[np];
+  const float* z = zeros(size_t(Ci));
+  const bool par = 36.0 * tl.count * Ci * Co > 2e5;
+#pragma omp parallel for schedule(dynamic, 1) if (par)
+  for (int ch = 0; ch < nc; ++ch) {
+    float* V = thread_scratch(ScratchSlot::WinogradTiles).get(size_t(16) * kT * Ci + kMaxMR);
+    float* dM = thread_scratch(ScratchSlot::WinogradProducts).get(size_t(dm_len));
+    float* P = part + ch * S;
+    const long it0 = items * ch / nc, it1 = items * (ch + 1) / nc;
+    for (long it = it0; it < it1; ++it) {
+      const long f0 = it * kT;
+      const int nt = int(std::min<long>(kT, tl.count - f0));
+      transform_tiles(wc, tl, x, f0, nt, kT, z, V);
+      for (int t = 0; t < nt; ++t) {
+        const int n = tl.n(f0 + t), oy0 = 2 * tl.ty(f0 + t), ox0 = 2 * tl.tx(f0 + t);
+        auto chunk = [&](int c, auto lanes) {
+          using T = decltype(lanes);
+          T d[2][2], m[16];
+          for (int a = 0; a < 2; ++a)
+            for (int b = 0; b < 2; ++b)
+              d[a][b] = oy0 + a < wc.Hout && ox0 + b < wc.Wout
+                            ? load(dy + ((long(n) * wc.Hout + oy0 + a) * wc.Wout + ox0 + b) * Co + c, lanes)
+                            : T(0.f);
+          output_gradient_transform(d, m);
+          for (int p = 0; p < np; ++p) {
+            if (c < panels[p].n0 || c >= panels[p].n0 + panels[p].ncols) continue;
+            const int col = c - panels[p].n0, nr = panels[p].nr();
+            for (int xi = 0; xi < 16; ++xi) store(dM + xi * doff[np] + doff[p] + long(t) * nr + col, m[xi]);
+          }
+        };
+        // Column panels start at multiples of L, so a whole vector never straddles two of them.
+        int c = 0;
+        for (; c + L <= Co; c += L) chunk(c, vfloat(0.f));
+        for (; c < Co; ++c) chunk(c, 0.f);
+        for (int p = 0; p < np; ++p)
+          for (int col = panels[p].ncols; col < panels[p].nr(); ++col)
+            for (int xi = 0; xi < 16; ++xi) dM[xi * doff[np] + doff[p] + long(t) * panels[p].nr() + col] = 0.f;
+      }
+      const bool acc = it != it0;
+      for (int xi = 0; xi < 16; ++xi)
+        for (int p = 0; p < np; ++p) {
+          const Panel& pn = panels[p];
+          const int mr = pn.mr();
+          float* c[kMaxMR];
+          for (int i0 = 0; i0 < Ci; i0 += mr) {
+            const int mrows = std::min(mr, Ci - i0);
+            for (int m = 0; m < mr; ++m) c[m] = P + (long(xi) * Ci + i0 + std::min(m, mrows - 1)) * Co + pn.n0;
+            run_packed(pn, nt, V + long(xi) * kT * Ci + i0, Ci, dM + xi * doff[np] + doff[p], c, mrows, acc);
+          }
+        }
+    }
+  }
+  // Partials in chunk order, then dg = Gᵀ dU G added into dw.
+#pragma omp parallel for schedule(static) if (par)
+  for (int i = 0; i < Ci; ++i) {
+    for (int ch = 1; ch < nc; ++ch)
+      for (int xi = 0; xi < 16; ++xi) {
+        float* a = part + (long(xi) * Ci + i) * Co;
+        const float* b = part + ch * S + (long(xi) * Ci + i) * Co;
+        for (int c = 0; c < Co; ++c) a[c] += b[c];
+      }
+    for (int c = 0; c < Co; ++c) {
+      float du[16], dg[3][3];
+      for (int xi = 0; xi < 16; ++xi) du[xi] = part[(long(xi) * Ci + i) * Co + c];
+      weight_gradient_transform(du, dg);
+      for (int u = 0; u < 3; ++u)
+        for (int t = 0; t < 3; ++t) dw[((long(u) * 3 + t) * Ci + i) * Co + c] += dg[u][t];
+    }
+  }
 }
 
 }  // namespace mondi::kernels::detail

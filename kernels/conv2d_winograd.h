@@ -13,18 +13,21 @@
 //
 // Forward:        in = x,  g[u][t] = w[u][t][i][c],       pad p,     out = y (overwritten, epilogue φ).
 // Backward data:  in = dy, g[u][t] = w[2−u][2−t][c][i],   pad 2 − p, out = dx (accumulated).
-// A work item is a run of tiles in one tile row of one image, computed by one thread in a fixed order, so
-// results do not depend on the thread count.
+// Backward weights, the adjoint:  dw[u][t][i][c] += Σ_tiles (Gᵀ [ (A dY Aᵀ) ⊙ (Bᵀ d B) ] G)[u][t].
+// A work item is a run of consecutive tiles (row by row, image by image), computed by one thread in a fixed
+// order, so results do not depend on the thread count.
 #include "kernels/conv_geom.h"
 #include "kernels/epilogue.h"
 
 namespace mondi::kernels::detail {
 
-// Whether a convolution takes this path: stride 1, 3×3, one group, and at least 32 input and output
-// channels (below that the transforms outweigh the saved multiplies).
-bool use_winograd(const ConvGeom& g);
+// Whether a pass of a convolution takes this path: stride 1, 3×3, one group, at least 32 input and output
+// channels and enough output tiles (below that the transforms outweigh the saved multiplies).
+enum class Pass { Forward, Data, Weights };
+bool use_winograd(const ConvGeom& g, Pass pass);
 
 void conv2d_forward_winograd(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep);
 void conv2d_backward_data_winograd(const ConvGeom& g, const float* dy, const float* w, float* dx);
+void conv2d_backward_weights_winograd(const ConvGeom& g, const float* x, const float* dy, float* dw);
 
 }  // namespace mondi::kernels::detail

@@ -34,7 +34,8 @@ enum class ScratchSlot : int {
   TapColumnRows,           // conv2d_tap_columns.cpp: the row product U of one output row
   TapColumnPanel,          // conv2d_tap_columns.cpp: the B rows of the input rows inside the image
   WinogradTiles,           // conv2d_winograd.cpp: the transformed input tiles V of one work item
-  WinogradProducts,        // conv2d_winograd.cpp: the 16 products M of one work item
+  WinogradProducts,        // conv2d_winograd.cpp: the 16 products M (or output gradients dM) of one work item
+  WinogradPartials,        // conv2d_winograd.cpp backward-weights: one partial dU per chunk of work items
   Count
 };
 

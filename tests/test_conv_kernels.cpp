@@ -1,5 +1,6 @@
-// Convolution kernels: fast (implicit GEMM / depthwise) against the plain references, exact small-integer
-// cases, thread-count determinism, and float64 central-difference gradient checks of the references.
+// Convolution kernels: fast (implicit GEMM, tap columns, Winograd, depthwise) against the plain references,
+// exact small-integer cases, thread-count determinism, and float64 central-difference gradient checks of
+// the references.
 #include <doctest/doctest.h>
 #include <omp.h>
 
@@ -12,6 +13,8 @@
 
 #include "engine/rng.h"
 #include "kernels/conv2d.h"
+#include "kernels/conv2d_tap_columns.h"
+#include "kernels/conv2d_winograd.h"
 #include "tests/cases/conv_cases.h"
 #include "kernels/depthwise.h"
 
@@ -54,28 +57,42 @@ int mismatches(const std::vector<float>& fast, const std::vector<double>& ref, b
   return bad;
 }
 
-void compare_fast_ref(const ConvGeom& g, bool small_int, uint64_t seed) {
+// The three passes of one convolution path; an empty function is a pass the path does not have.
+struct ConvPath {
+  std::function<void(const ConvGeom&, const float*, const float*, float*)> forward, data, weights;
+};
+
+ConvPath dispatched() {
+  return {[](const ConvGeom& g, const float* x, const float* w, float* y) { conv2d_forward(g, x, w, y); },
+          conv2d_backward_data, conv2d_backward_weights};
+}
+
+void compare_fast_ref(const ConvGeom& g, bool small_int, uint64_t seed, const ConvPath& path = dispatched()) {
   INFO(g.str() << std::string(small_int ? " small-int" : " random"));
   const double tol = 2e-6 * g.KH * g.KW * g.cin_g() + 1e-6;
   auto x = random_vec<float>(g.x_size(), seed, small_int), w = random_vec<float>(g.w_size(), seed + 1, small_int);
   auto dy = random_vec<float>(g.y_size(), seed + 2, small_int);
-  std::vector<float> y(g.y_size(), 1e30f);
-  conv2d_forward(g, x.data(), w.data(), y.data());
-  std::vector<double> yr(g.y_size());
-  conv2d_forward_ref<double>(g, to_d(x).data(), to_d(w).data(), yr.data());
-  CHECK(mismatches(y, yr, small_int, tol) == 0);
-
-  auto dx = random_vec<float>(g.x_size(), seed + 3, small_int);  // backward adds into existing values
-  auto dxr = to_d(dx);
-  conv2d_backward_data(g, dy.data(), w.data(), dx.data());
-  conv2d_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), dxr.data());
-  CHECK(mismatches(dx, dxr, small_int, 2e-6 * g.KH * g.KW * g.cout_g() + 1e-6) == 0);
-
-  auto dw = random_vec<float>(g.w_size(), seed + 4, small_int);
-  auto dwr = to_d(dw);
-  conv2d_backward_weights(g, x.data(), dy.data(), dw.data());
-  conv2d_backward_weights_ref<double>(g, to_d(x).data(), to_d(dy).data(), dwr.data());
-  CHECK(mismatches(dw, dwr, small_int, 2e-6 * g.N * g.Ho() * g.Wo() + 1e-6) == 0);
+  if (path.forward) {
+    std::vector<float> y(g.y_size(), 1e30f);
+    path.forward(g, x.data(), w.data(), y.data());
+    std::vector<double> yr(g.y_size());
+    conv2d_forward_ref<double>(g, to_d(x).data(), to_d(w).data(), yr.data());
+    CHECK(mismatches(y, yr, small_int, tol) == 0);
+  }
+  if (path.data) {
+    auto dx = random_vec<float>(g.x_size(), seed + 3, small_int);  // backward adds into existing values
+    auto dxr = to_d(dx);
+    path.data(g, dy.data(), w.data(), dx.data());
+    conv2d_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), dxr.data());
+    CHECK(mismatches(dx, dxr, small_int, 2e-6 * g.KH * g.KW * g.cout_g() + 1e-6) == 0);
+  }
+  if (path.weights) {
+    auto dw = random_vec<float>(g.w_size(), seed + 4, small_int);
+    auto dwr = to_d(dw);
+    path.weights(g, x.data(), dy.data(), dw.data());
+    conv2d_backward_weights_ref<double>(g, to_d(x).data(), to_d(dy).data(), dwr.data());
+    CHECK(mismatches(dw, dwr, small_int, 2e-6 * g.N * g.Ho() * g.Wo() + 1e-6) == 0);
+  }
 }
 
 }  // namespace
@@ -95,6 +112,60 @@ TEST_CASE("conv2d fast kernels are exact on small integers") {
   conv2d_forward(g, x, w, y);
   const float expect[9] = {12, 21, 16, 27, 45, 33, 24, 39, 28};
   for (int i = 0; i < 9; ++i) CHECK(y[i] == expect[i]);
+}
+
+// The dispatch sends only large enough convolutions to Winograd, so the specialised paths are also called
+// directly, on every kernel-test shape they accept.
+TEST_CASE("Winograd F(2x2, 3x3) passes match the reference, exactly on small integers, for any thread count") {
+  const ConvPath wino{[](const ConvGeom& g, const float* x, const float* w,
+                         float* y) { detail::conv2d_forward_winograd(g, x, w, y, {}); },
+                      detail::conv2d_backward_data_winograd, detail::conv2d_backward_weights_winograd};
+  uint64_t seed = 7000;
+  int n = 0;
+  for (const ConvGeom& g : shapes())
+    if (g.KH == 3 && g.KW == 3 && g.stride == 1 && g.groups == 1) {
+      compare_fast_ref(g, false, seed += 10, wino);
+      compare_fast_ref(g, true, seed += 10, wino);
+      ++n;
+    }
+  CHECK(n >= 8);
+  // Chunked weight-gradient reduction (several tile runs per chunk) and the thread count.
+  const ConvGeom g = geom(2, 37, 41, 33, 40, 3, 1, 1, 1);
+  auto x = random_vec<float>(g.x_size(), 1, false), w = random_vec<float>(g.w_size(), 2, false);
+  auto dy = random_vec<float>(g.y_size(), 3, false);
+  compare_fast_ref(g, false, 11, wino);
+  const int saved = omp_get_max_threads();
+  std::vector<float> out[2][3];
+  for (int t = 0; t < 2; ++t) {
+    omp_set_num_threads(t + 1);
+    out[t][0].assign(g.y_size(), 0.f);
+    out[t][1].assign(g.x_size(), 0.5f);
+    out[t][2].assign(g.w_size(), 0.25f);
+    wino.forward(g, x.data(), w.data(), out[t][0].data());
+    wino.data(g, dy.data(), w.data(), out[t][1].data());
+    wino.weights(g, x.data(), dy.data(), out[t][2].data());
+  }
+  omp_set_num_threads(saved);
+  for (int k = 0; k < 3; ++k)
+    CHECK(std::memcmp(out[0][k].data(), out[1][k].data(), out[0][k].size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("tap-column passes match the reference, exactly on small integers") {
+  uint64_t seed = 8000;
+  int n = 0;
+  for (const ConvGeom& g : shapes()) {
+    ConvPath tap;
+    if (detail::use_tap_columns(g, g.Cout))
+      tap.forward = [](const ConvGeom& gg, const float* x, const float* w, float* y) {
+        detail::conv2d_forward_tap_columns(gg, x, w, y, {});
+      };
+    if (detail::use_tap_columns(g, g.Cin)) tap.data = detail::conv2d_backward_data_tap_columns;
+    if (!tap.forward && !tap.data) continue;
+    compare_fast_ref(g, false, seed += 10, tap);
+    compare_fast_ref(g, true, seed += 10, tap);
+    ++n;
+  }
+  CHECK(n >= 10);
 }
 
 TEST_CASE("fused activation: conv2d_forward with an epilogue equals the conv followed by the activation, bit for bit") {
