@@ -35,6 +35,12 @@ Tensor& Var::grad() const {
   return impl_->grad;
 }
 
+Tensor& Var::grad_for_write(bool& fresh) const {
+  fresh = !impl_->grad.defined();
+  if (fresh) impl_->grad = Tensor::empty(impl_->value.shape(), impl_->value.dtype());
+  return impl_->grad;
+}
+
 void Var::zero_grad() const {
   if (impl_->grad.defined()) impl_->grad.zero();
 }

@@ -42,6 +42,9 @@ class Var {
   Tensor& value() { return impl_->value; }
   // The gradient buffer, created as zeros (same shape/dtype as the value) on first access.
   Tensor& grad() const;
+  // For a backward pass that writes every element of the gradient: the buffer, and in `fresh` whether it
+  // was created just now, uninitialised (then the pass must overwrite every element instead of adding).
+  Tensor& grad_for_write(bool& fresh) const;
   bool has_grad() const { return impl_->grad.defined(); }
   bool requires_grad() const { return impl_ && impl_->requires_grad; }
   const std::string& name() const { return impl_->name; }

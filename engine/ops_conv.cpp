@@ -110,8 +110,15 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       using T = decltype(t);
       const T *px = x.value().data<T>(), *pw = w.value().data<T>(), *pg = gy.data<T>();
       if (x.requires_grad()) {
-        if constexpr (fast) kernels::conv2d_backward_data(g, pg, pw, x.grad().data<T>());
-        else kernels::conv2d_backward_data_ref(g, pg, pw, x.grad().data<T>());
+        // A first gradient for x is written, not added to zeros: for a full-resolution map that saves
+        // filling it and reading it back (0 + a = a, so the values are the same).
+        if constexpr (fast) {
+          bool fresh = false;
+          Tensor& gx = x.grad_for_write(fresh);
+          kernels::conv2d_backward_data(g, pg, pw, gx.data<T>(), !fresh);
+        } else {
+          kernels::conv2d_backward_data_ref(g, pg, pw, x.grad().data<T>());
+        }
       }
       if (w.requires_grad() && !per_sample_w) {
         if constexpr (fast) kernels::conv2d_backward_weights(g, px, pg, w.grad().data<T>());

@@ -138,17 +138,25 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y,
   }
 }
 
-void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx) {
+void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx, bool accumulate) {
   g.validate();
-  if (g.depthwise()) return depthwise_backward_data(g, dy, w, dx);
+  if (g.depthwise()) return depthwise_backward_data(g, dy, w, dx, accumulate);
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
-  if (is_pointwise(g)) return sgemm_nt(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, g.Cout, dx, g.Cin, true);
-  if (use_tap_columns(g, g.Cin)) return conv2d_backward_data_tap_columns(g, dy, w, dx);
-  if (use_winograd(g, Pass::Data)) return conv2d_backward_data_winograd(g, dy, w, dx);
+  if (is_pointwise(g)) return sgemm_nt(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, g.Cout, dx, g.Cin, accumulate);
+  if (use_tap_columns(g, g.Cin)) return conv2d_backward_data_tap_columns(g, dy, w, dx, accumulate);
+  if (use_winograd(g, Pass::Data)) return conv2d_backward_data_winograd(g, dy, w, dx, accumulate);
   const int s = g.stride, pd = g.pad;
   const bool merge = g.groups == 1;
   const bool par = g.macs() > 2e5;
   const float* z = zeros(size_t(g.KW) * cog);
+  // Every pixel of a stride-phase class with taps is written; a class without any (kernel smaller than
+  // the stride) is not, so then dx is zeroed first and added into.
+  if (!accumulate && (g.KH < s || g.KW < s)) {
+    const long n = g.x_size();
+#pragma omp parallel for schedule(static) if (par)
+    for (long i = 0; i < n; ++i) dx[i] = 0.f;
+    accumulate = true;
+  }
   for (int gi = 0; gi < g.groups; ++gi)
     for (int ry = 0; ry < s; ++ry)
       for (int rx = 0; rx < s; ++rx) {
@@ -226,7 +234,7 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
                 ++nseg;
               }
             }
-            run_rows(pn, nseg, len.data(), a.data(), B.data + B.off[it % np], c, mrows, true);
+            run_rows(pn, nseg, len.data(), a.data(), B.data + B.off[it % np], c, mrows, accumulate);
           }
         }
       }

@@ -119,13 +119,13 @@ void conv2d_forward_tap_columns(const ConvGeom& g, const float* x, const float* 
       rc, x, [=](int u, int t, int i, int c) { return w[((long(u) * KW + t) * Ci + i) * Co + c]; }, y, false, ep);
 }
 
-void conv2d_backward_data_tap_columns(const ConvGeom& g, const float* dy, const float* w, float* dx) {
+void conv2d_backward_data_tap_columns(const ConvGeom& g, const float* dy, const float* w, float* dx, bool accumulate) {
   const RowConv rc{g.N, g.Ho(), g.Wo(), g.Cout, g.H, g.W, g.Cin, g.KH, g.KW, g.KH - 1 - g.pad, g.KW - 1 - g.pad};
   const int KH = g.KH, KW = g.KW, Ci = g.Cin, Co = g.Cout;
   run_row_conv(
       rc, dy,
       [=](int u, int t, int co, int ci) { return w[((long(KH - 1 - u) * KW + (KW - 1 - t)) * Ci + ci) * Co + co]; },
-      dx, true, Epilogue{});
+      dx, accumulate, Epilogue{});
 }
 
 }  // namespace mondi::kernels::detail

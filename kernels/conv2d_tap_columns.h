@@ -14,7 +14,7 @@
 // which multiplies exactly the terms of the convolution: no zero padding in B, KW·C lanes per broadcast.
 // Forward:        in = x, B[u][t][i][c] = w[u][t][i][c],               pu = pt = p, out = y (overwritten).
 // Backward data:  in = dy, B[u][t][co][ci] = w[KH−1−u][KW−1−t][ci][co], pu = KH−1−p, pt = KW−1−p,
-//                 out = dx (accumulated) — a stride-1 backward pass is the forward pass of the flipped,
+//                 out = dx (accumulated, or overwritten) — a stride-1 backward pass is the forward pass of the flipped,
 //                 transposed kernel.
 // Each output row is computed by one thread in a fixed order, so results do not depend on the thread count.
 #include "kernels/conv_geom.h"
@@ -26,6 +26,7 @@ namespace mondi::kernels::detail {
 bool use_tap_columns(const ConvGeom& g, int C);
 
 void conv2d_forward_tap_columns(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep);
-void conv2d_backward_data_tap_columns(const ConvGeom& g, const float* dy, const float* w, float* dx);
+void conv2d_backward_data_tap_columns(const ConvGeom& g, const float* dy, const float* w, float* dx,
+                                      bool accumulate = true);
 
 }  // namespace mondi::kernels::detail

@@ -246,12 +246,12 @@ void conv2d_forward_winograd(const ConvGeom& g, const float* x, const float* w, 
       wc, x, [=](int u, int t, int i, int c) { return w[((long(u) * 3 + t) * Ci + i) * Co + c]; }, y, false, ep);
 }
 
-void conv2d_backward_data_winograd(const ConvGeom& g, const float* dy, const float* w, float* dx) {
+void conv2d_backward_data_winograd(const ConvGeom& g, const float* dy, const float* w, float* dx, bool accumulate) {
   const WinoConv wc{g.N, g.Ho(), g.Wo(), g.Cout, g.H, g.W, g.Cin, 2 - g.pad};
   const int Ci = g.Cin, Co = g.Cout;
   run_winograd(
       wc, dy, [=](int u, int t, int co, int ci) { return w[((long(2 - u) * 3 + (2 - t)) * Ci + ci) * Co + co]; },
-      dx, true, Epilogue{});
+      dx, accumulate, Epilogue{});
 }
 
 // dw[u][t][i][c] += Σ_tiles (Gᵀ [ (A dY Aᵀ) ⊙ (Bᵀ d B) ] G)[u][t], the adjoint of the forward product:

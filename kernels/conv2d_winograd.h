@@ -12,7 +12,7 @@
 // on small integers the result is exact (U holds quarters, every sum stays far below 2^24).
 //
 // Forward:        in = x,  g[u][t] = w[u][t][i][c],       pad p,     out = y (overwritten, epilogue φ).
-// Backward data:  in = dy, g[u][t] = w[2−u][2−t][c][i],   pad 2 − p, out = dx (accumulated).
+// Backward data:  in = dy, g[u][t] = w[2−u][2−t][c][i],   pad 2 − p, out = dx (accumulated, or overwritten).
 // Backward weights, the adjoint:  dw[u][t][i][c] += Σ_tiles (Gᵀ [ (A dY Aᵀ) ⊙ (Bᵀ d B) ] G)[u][t].
 // A work item is a run of consecutive tiles (row by row, image by image), computed by one thread in a fixed
 // order, so results do not depend on the thread count.
@@ -27,7 +27,8 @@ enum class Pass { Forward, Data, Weights };
 bool use_winograd(const ConvGeom& g, Pass pass);
 
 void conv2d_forward_winograd(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep);
-void conv2d_backward_data_winograd(const ConvGeom& g, const float* dy, const float* w, float* dx);
+void conv2d_backward_data_winograd(const ConvGeom& g, const float* dy, const float* w, float* dx,
+                                   bool accumulate = true);
 void conv2d_backward_weights_winograd(const ConvGeom& g, const float* x, const float* dy, float* dw);
 
 }  // namespace mondi::kernels::detail

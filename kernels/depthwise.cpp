@@ -63,7 +63,7 @@ void depthwise_forward(const ConvGeom& g, const float* x, const float* w, float*
   }
 }
 
-void depthwise_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx) {
+void depthwise_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx, bool accumulate) {
   check_depthwise(g);
   const int Ho = g.Ho(), Wo = g.Wo(), C = g.Cin, s = g.stride, pd = g.pad;
   const int Cv = C / L * L;
@@ -91,9 +91,9 @@ void depthwise_backward_data(const ConvGeom& g, const float* dy, const float* w,
           }
         }
         if (vec)
-          (vfloat::load_unaligned(xp + c) + acc).store_unaligned(xp + c);
+          (accumulate ? vfloat::load_unaligned(xp + c) + acc : acc).store_unaligned(xp + c);
         else
-          for (int j = 0; j < C - c; ++j) xp[c + j] += sacc[j];
+          for (int j = 0; j < C - c; ++j) xp[c + j] = accumulate ? xp[c + j] + sacc[j] : sacc[j];
       }
     }
   }

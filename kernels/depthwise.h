@@ -13,7 +13,7 @@
 namespace mondi::kernels {
 
 void depthwise_forward(const ConvGeom& g, const float* x, const float* w, float* y);
-void depthwise_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx);
+void depthwise_backward_data(const ConvGeom& g, const float* dy, const float* w, float* dx, bool accumulate = true);
 void depthwise_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw);
 
 template <class T> void depthwise_forward_ref(const ConvGeom& g, const T* x, const T* w, T* y);

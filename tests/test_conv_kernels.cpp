@@ -49,22 +49,23 @@ std::vector<T> random_vec(size_t n, uint64_t stream, bool small_int) {
 
 std::vector<double> to_d(const std::vector<float>& v) { return {v.begin(), v.end()}; }
 
-// Counts elements of `fast` that differ from `ref` (exactly, or by more than tol·(1 + |ref|)).
+// Counts elements of `fast` that differ from `ref` (exactly, or by more than tol·(1 + |ref|)); NaN counts.
 int mismatches(const std::vector<float>& fast, const std::vector<double>& ref, bool exact, double tol) {
   int bad = 0;
   for (size_t i = 0; i < fast.size(); ++i)
-    if (exact ? double(fast[i]) != ref[i] : std::abs(fast[i] - ref[i]) > tol * (1 + std::abs(ref[i]))) ++bad;
+    if (exact ? double(fast[i]) != ref[i] : !(std::abs(fast[i] - ref[i]) <= tol * (1 + std::abs(ref[i])))) ++bad;
   return bad;
 }
 
 // The three passes of one convolution path; an empty function is a pass the path does not have.
 struct ConvPath {
-  std::function<void(const ConvGeom&, const float*, const float*, float*)> forward, data, weights;
+  std::function<void(const ConvGeom&, const float*, const float*, float*)> forward, weights;
+  std::function<void(const ConvGeom&, const float*, const float*, float*, bool)> data;  // last: accumulate
 };
 
 ConvPath dispatched() {
   return {[](const ConvGeom& g, const float* x, const float* w, float* y) { conv2d_forward(g, x, w, y); },
-          conv2d_backward_data, conv2d_backward_weights};
+          conv2d_backward_weights, conv2d_backward_data};
 }
 
 void compare_fast_ref(const ConvGeom& g, bool small_int, uint64_t seed, const ConvPath& path = dispatched()) {
@@ -80,11 +81,18 @@ void compare_fast_ref(const ConvGeom& g, bool small_int, uint64_t seed, const Co
     CHECK(mismatches(y, yr, small_int, tol) == 0);
   }
   if (path.data) {
+    const double tol_dx = 2e-6 * g.KH * g.KW * g.cout_g() + 1e-6;
     auto dx = random_vec<float>(g.x_size(), seed + 3, small_int);  // backward adds into existing values
     auto dxr = to_d(dx);
-    path.data(g, dy.data(), w.data(), dx.data());
+    path.data(g, dy.data(), w.data(), dx.data(), true);
     conv2d_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), dxr.data());
-    CHECK(mismatches(dx, dxr, small_int, 2e-6 * g.KH * g.KW * g.cout_g() + 1e-6) == 0);
+    CHECK(mismatches(dx, dxr, small_int, tol_dx) == 0);
+    // accumulate = false: every element is overwritten, whatever the buffer held.
+    std::vector<float> fresh(g.x_size(), std::nanf(""));
+    std::vector<double> fresh_r(g.x_size(), 0.0);
+    path.data(g, dy.data(), w.data(), fresh.data(), false);
+    conv2d_backward_data_ref<double>(g, to_d(dy).data(), to_d(w).data(), fresh_r.data());
+    CHECK(mismatches(fresh, fresh_r, small_int, tol_dx) == 0);
   }
   if (path.weights) {
     auto dw = random_vec<float>(g.w_size(), seed + 4, small_int);
@@ -119,7 +127,7 @@ TEST_CASE("conv2d fast kernels are exact on small integers") {
 TEST_CASE("Winograd F(2x2, 3x3) passes match the reference, exactly on small integers, for any thread count") {
   const ConvPath wino{[](const ConvGeom& g, const float* x, const float* w,
                          float* y) { detail::conv2d_forward_winograd(g, x, w, y, {}); },
-                      detail::conv2d_backward_data_winograd, detail::conv2d_backward_weights_winograd};
+                      detail::conv2d_backward_weights_winograd, detail::conv2d_backward_data_winograd};
   uint64_t seed = 7000;
   int n = 0;
   for (const ConvGeom& g : shapes())
@@ -142,7 +150,7 @@ TEST_CASE("Winograd F(2x2, 3x3) passes match the reference, exactly on small int
     out[t][1].assign(g.x_size(), 0.5f);
     out[t][2].assign(g.w_size(), 0.25f);
     wino.forward(g, x.data(), w.data(), out[t][0].data());
-    wino.data(g, dy.data(), w.data(), out[t][1].data());
+    wino.data(g, dy.data(), w.data(), out[t][1].data(), true);
     wino.weights(g, x.data(), dy.data(), out[t][2].data());
   }
   omp_set_num_threads(saved);
