@@ -103,6 +103,27 @@ void compare_fast_ref(const ConvGeom& g, bool small_int, uint64_t seed, const Co
   }
 }
 
+// The three passes on 1 and on 2 threads give the same bits.
+void check_thread_independence(const ConvGeom& g, const ConvPath& path) {
+  INFO(g.str());
+  auto x = random_vec<float>(g.x_size(), 1, false), w = random_vec<float>(g.w_size(), 2, false);
+  auto dy = random_vec<float>(g.y_size(), 3, false);
+  const int saved = omp_get_max_threads();
+  std::vector<float> out[2][3];
+  for (int t = 0; t < 2; ++t) {
+    omp_set_num_threads(t + 1);
+    out[t][0].assign(g.y_size(), 0.f);
+    out[t][1].assign(g.x_size(), 0.5f);
+    out[t][2].assign(g.w_size(), 0.25f);
+    path.forward(g, x.data(), w.data(), out[t][0].data());
+    path.data(g, dy.data(), w.data(), out[t][1].data(), true);
+    path.weights(g, x.data(), dy.data(), out[t][2].data());
+  }
+  omp_set_num_threads(saved);
+  for (int k = 0; k < 3; ++k)
+    CHECK(std::memcmp(out[0][k].data(), out[1][k].data(), out[0][k].size() * sizeof(float)) == 0);
+}
+
 }  // namespace
 
 TEST_CASE("conv2d fast kernels match the reference on random shapes") {
@@ -139,23 +160,8 @@ TEST_CASE("Winograd F(2x2, 3x3) passes match the reference, exactly on small int
   CHECK(n >= 8);
   // Chunked weight-gradient reduction (several tile runs per chunk) and the thread count.
   const ConvGeom g = geom(2, 37, 41, 33, 40, 3, 1, 1, 1);
-  auto x = random_vec<float>(g.x_size(), 1, false), w = random_vec<float>(g.w_size(), 2, false);
-  auto dy = random_vec<float>(g.y_size(), 3, false);
   compare_fast_ref(g, false, 11, wino);
-  const int saved = omp_get_max_threads();
-  std::vector<float> out[2][3];
-  for (int t = 0; t < 2; ++t) {
-    omp_set_num_threads(t + 1);
-    out[t][0].assign(g.y_size(), 0.f);
-    out[t][1].assign(g.x_size(), 0.5f);
-    out[t][2].assign(g.w_size(), 0.25f);
-    wino.forward(g, x.data(), w.data(), out[t][0].data());
-    wino.data(g, dy.data(), w.data(), out[t][1].data(), true);
-    wino.weights(g, x.data(), dy.data(), out[t][2].data());
-  }
-  omp_set_num_threads(saved);
-  for (int k = 0; k < 3; ++k)
-    CHECK(std::memcmp(out[0][k].data(), out[1][k].data(), out[0][k].size() * sizeof(float)) == 0);
+  check_thread_independence(g, wino);
 }
 
 TEST_CASE("tap-column passes match the reference, exactly on small integers") {
@@ -206,25 +212,7 @@ TEST_CASE("conv2d and depthwise kernels are bitwise independent of the thread co
                                     geom(2, 23, 31, 20, 36, 1, 1, 0, 1), geom(2, 23, 31, 32, 32, 3, 2, 1, 32),
                                     geom(1, 40, 40, 8, 12, 3, 1, 1, 2), geom(2, 23, 31, 24, 12, 3, 1, 1, 1),
                                     geom(2, 23, 31, 40, 36, 3, 1, 1, 1)};
-  const int saved = omp_get_max_threads();
-  for (const ConvGeom& g : gs) {
-    INFO(g.str());
-    auto x = random_vec<float>(g.x_size(), 1, false), w = random_vec<float>(g.w_size(), 2, false);
-    auto dy = random_vec<float>(g.y_size(), 3, false);
-    std::vector<float> out[2][3];
-    for (int t = 0; t < 2; ++t) {
-      omp_set_num_threads(t + 1);
-      out[t][0].assign(g.y_size(), 0.f);
-      out[t][1].assign(g.x_size(), 0.5f);
-      out[t][2].assign(g.w_size(), 0.25f);
-      conv2d_forward(g, x.data(), w.data(), out[t][0].data());
-      conv2d_backward_data(g, dy.data(), w.data(), out[t][1].data());
-      conv2d_backward_weights(g, x.data(), dy.data(), out[t][2].data());
-    }
-    for (int k = 0; k < 3; ++k)
-      CHECK(std::memcmp(out[0][k].data(), out[1][k].data(), out[0][k].size() * sizeof(float)) == 0);
-  }
-  omp_set_num_threads(saved);
+  for (const ConvGeom& g : gs) check_thread_independence(g, dispatched());
 }
 
 TEST_CASE("depthwise kernels match their reference and the general reference") {
