@@ -12,6 +12,8 @@ namespace mondi::kernels::detail {
 
 namespace {
 
+constexpr int kMaxKH = 64;  // kernel rows a row product can take
+
 vfloat lane_index() {
   alignas(64) float v[L];
   for (int i = 0; i < L; ++i) v[i] = float(i);
@@ -46,6 +48,7 @@ void run_row_conv(const RowConv& rc, const float* in, Weight weight, float* out,
   const float* z = zeros(size_t(rc.Ci));
   const int rows = rc.N * rc.Hout;
   const bool par = double(rows) * rc.Wout * K * ncol > 2e5;
+  const xsimd::batch_bool<float> live = lane_index() < vfloat(float(rc.Co));  // the lanes of one pixel
 #pragma omp parallel for schedule(dynamic, 1) if (par)
   for (int row = 0; row < rows; ++row) {
     const int n = row / rc.Hout, r = row % rc.Hout;
@@ -53,45 +56,41 @@ void run_row_conv(const RowConv& rc, const float* in, Weight weight, float* out,
     float* U = thread_scratch(ScratchSlot::TapColumnRows).get(size_t(rc.Win) * ncol + L);
     thread_local std::vector<const float*> a;
     thread_local std::vector<int> len;
+    // Every row of a tile reads the same input rows, so rows outside the image drop out whole, with
+    // their rows of B (gathered once per output row and panel).
+    int nseg = 0;
+    int us[kMaxKH];
+    for (int u = 0; u < rc.KH; ++u) {
+      const int iy = r - rc.pu + u;
+      if (iy >= 0 && iy < rc.Hin) us[nseg++] = u;
+    }
     for (size_t p = 0; p < panels.size(); ++p) {
       const Panel& pn = panels[p];
       const int mr = pn.mr();
-      a.resize(size_t(rc.KH) * mr);
-      len.resize(size_t(rc.KH));
+      const long seg_b = long(rc.Ci) * pn.nr();  // floats of B per segment
+      const float* Bp = B + off[p];
+      if (nseg < rc.KH) {
+        float* Bs = thread_scratch(ScratchSlot::TapColumnPanel).get(size_t(nseg) * seg_b + 1);
+        for (int s = 0; s < nseg; ++s) copy_floats(Bs + s * seg_b, Bp + us[s] * seg_b, int(seg_b));
+        Bp = Bs;
+      }
+      a.resize(size_t(nseg) * mr + 1);
+      len.assign(size_t(nseg) + 1, rc.Ci);
       float* c[kMaxMR];
       for (int j0 = 0; j0 < rc.Win; j0 += mr) {
         const int mrows = std::min(mr, rc.Win - j0);
         for (int m = 0; m < mrows; ++m) c[m] = U + long(j0 + m) * ncol + pn.n0;
-        // Every row of the tile reads the same input rows, so rows outside the image drop out whole.
-        int nseg = 0;
-        for (int u = 0; u < rc.KH; ++u) {
-          const int iy = r - rc.pu + u;
-          if (iy < 0 || iy >= rc.Hin) continue;
-          const float* base = in + ((long(n) * rc.Hin + iy) * rc.Win + j0) * rc.Ci;
-          for (int m = 0; m < mr; ++m) a[size_t(nseg) * mr + m] = m < mrows ? base + long(m) * rc.Ci : z;
-          len[nseg] = rc.Ci;
-          // The packed B rows of the skipped segments are skipped with them.
-          ++nseg;
+        for (int s = 0; s < nseg; ++s) {
+          const float* base = in + ((long(n) * rc.Hin + r - rc.pu + us[s]) * rc.Win + j0) * rc.Ci;
+          for (int m = 0; m < mr; ++m) a[size_t(s) * mr + m] = m < mrows ? base + long(m) * rc.Ci : z;
         }
-        if (nseg == rc.KH) {
-          run_rows(pn, nseg, len.data(), a.data(), B + off[p], c, mrows, false);
-        } else {
-          // Gather the B rows of the segments that remain into a contiguous panel.
-          float* Bs = thread_scratch(ScratchSlot::TapColumnPanel).get(size_t(nseg) * rc.Ci * pn.nr());
-          for (int u = 0, s = 0; u < rc.KH; ++u) {
-            const int iy = r - rc.pu + u;
-            if (iy < 0 || iy >= rc.Hin) continue;
-            copy_floats(Bs + long(s++) * rc.Ci * pn.nr(), B + off[p] + long(u) * rc.Ci * pn.nr(), rc.Ci * pn.nr());
-          }
-          run_rows(pn, nseg, len.data(), a.data(), Bs, c, mrows, false);
-        }
+        run_rows(pn, nseg, len.data(), a.data(), Bp, c, mrows, false);
       }
     }
     // out[q][c] (+)= φ(Σ_t U[q − pt + t][t][c]), t ascending over the columns inside the input. With
     // C < L one vector holds a pixel: it is stored whole, its lanes past C (zeroed) spilling into the next
     // pixel, which is written after it; the last pixels of the row, whose spill would leave it, go lane by lane.
     float* o = out + (long(n) * rc.Hout + r) * rc.Wout * rc.Co;
-    const xsimd::batch_bool<float> live = lane_index() < vfloat(float(rc.Co));
     alignas(64) float sum[L];
     for (int q = 0; q < rc.Wout; ++q, o += rc.Co) {
       const int t0 = std::max(0, rc.pt - q), t1 = std::min(rc.KW, rc.Win + rc.pt - q);
@@ -110,7 +109,9 @@ void run_row_conv(const RowConv& rc, const float* in, Weight weight, float* out,
 
 }  // namespace
 
-bool use_tap_columns(const ConvGeom& g, int C) { return g.groups == 1 && g.stride == 1 && g.KW > 1 && C <= L; }
+bool use_tap_columns(const ConvGeom& g, int C) {
+  return g.groups == 1 && g.stride == 1 && g.KW > 1 && g.KH <= kMaxKH && C <= L;
+}
 
 void conv2d_forward_tap_columns(const ConvGeom& g, const float* x, const float* w, float* y, const Epilogue& ep) {
   const RowConv rc{g.N, g.H, g.W, g.Cin, g.Ho(), g.Wo(), g.Cout, g.KH, g.KW, g.pad, g.pad};

@@ -18,12 +18,14 @@ tests/fixtures/ensemble/README.md lists the files and the cases.
 """
 import argparse
 import os
+import random
 import sys
 
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+from check_torch_export import import_reference  # noqa: E402  (puts REF/src on sys.path, stubs torchvision)
 
 N, H, W = 2, 8, 12
 NEAR_TIE_REL = 1e-4  # two smallest E_i closer than this (relative, but not equal): either index may win
@@ -157,11 +159,7 @@ def main():
     if not os.path.isfile(os.path.join(a.reference_checkout, "src", "mondi_model.py")):
         raise SystemExit("%s: no src/mondi_model.py (expected a checkout of alexklwong/mondi-python)"
                          % a.reference_checkout)
-    from check_torch_export import import_reference  # puts REF/src on sys.path, stubs torchvision
-
     import_reference(a.reference_checkout)
-    import random
-
     import torch
     import loss_utils
     import mondi_model
