@@ -3,6 +3,9 @@
 #include <malloc.h>
 #include <sys/mman.h>
 
+#include <unistd.h>
+
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <mutex>
@@ -51,6 +54,7 @@ struct Pool {
 void note_alloc(Pool& P, std::size_t c) {
   ClassUse& u = P.use[c];
   if (++u.live > u.peak) u.peak = u.live;
+  if (P.stats.bytes_live > P.stats.bytes_live_peak) P.stats.bytes_live_peak = P.stats.bytes_live;
 }
 Pool& pool() {
   static Pool* p = new Pool;  // leaked on purpose: outlives static tensors
@@ -124,9 +128,20 @@ std::size_t pool_trim_window() {
       }
       u.peak = u.live;
     }
+    P.stats.bytes_live_peak = P.stats.bytes_live;
   }
   if (freed) malloc_trim(0);  // hand freed heap pages back too, not only mmapped blocks
   return freed;
+}
+
+std::size_t resident_bytes() {
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return 0;
+  unsigned long long size = 0, resident = 0;
+  const int n = std::fscanf(f, "%llu %llu", &size, &resident);
+  std::fclose(f);
+  const long page = sysconf(_SC_PAGESIZE);
+  return n == 2 && page > 0 ? std::size_t(resident) * std::size_t(page) : 0;
 }
 
 }  // namespace mondi

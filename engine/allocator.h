@@ -15,6 +15,7 @@ void* pool_alloc(std::size_t bytes);           // aligned to kAlign, uninitialis
 void pool_free(void* p, std::size_t bytes);    // returns the block to its free list
 struct PoolStats {
   std::size_t bytes_live = 0, bytes_cached = 0, fresh_allocs = 0, reused_allocs = 0;
+  std::size_t bytes_live_peak = 0;  // the most bytes live at once since the last pool_trim_window()
 };
 PoolStats pool_stats();
 void pool_release_cached();  // frees every cached block (tests, end of program)
@@ -23,5 +24,7 @@ void pool_release_cached();  // frees every cached block (tests, end of program)
 // training step: steady steps keep every block they reuse and fault in nothing; blocks only a
 // validation, an evaluation or an unusual step used are freed. Returns the bytes freed.
 std::size_t pool_trim_window();
+// The process's resident set size in bytes, as /proc/self/statm reports it (0 where unavailable).
+std::size_t resident_bytes();
 
 }  // namespace mondi

@@ -72,11 +72,16 @@ void backward(const std::vector<Var>& outputs, const std::vector<Tensor>& seeds)
   for (std::size_t i = 0; i < outputs.size(); ++i) outputs[i].grad().add_(seeds[i].to(outputs[i].dtype()));
   for (auto it = g_tape.rbegin(); it != g_tape.rend(); ++it) {
     // A record whose output never received a gradient contributes nothing.
-    if (!it->out->grad.defined()) continue;
-    it->backward(it->out->grad);
-    // An intermediate's gradient is complete once its producer has consumed it; dropping it here
-    // bounds memory to the live part of the reverse pass.
-    it->out->grad = Tensor();
+    if (it->out->grad.defined()) {
+      it->backward(it->out->grad);
+      // An intermediate's gradient is complete once its producer has consumed it.
+      it->out->grad = Tensor();
+    }
+    // No later step of the reverse pass reads this record: dropping its closure and its output frees
+    // every tensor saved for it that no earlier record (or the caller) still holds, so the forward's
+    // activations are released as the reverse pass walks past them instead of all at its end.
+    it->backward = nullptr;
+    it->out.reset();
   }
   clear_tape();
 }

@@ -183,11 +183,27 @@ int remove_stale_temps(const std::string& dir) {
 
 LogFile::LogFile(const std::string& path, const std::string& header) : path_(path) {
   check_output_target(path);
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0644);  // read: the header check
   if (fd_ < 0) throw write_error(path, "cannot open log for appending", errno);
   struct stat st {};
   if (::fstat(fd_, &st) != 0) throw write_error(path, "cannot inspect log", errno);
-  if (st.st_size == 0 && !header.empty()) append_line(header);
+  if (st.st_size == 0 && !header.empty()) {
+    append_line(header);
+  } else if (!header.empty()) {
+    // Rows are only ever appended under the header they were written with: a log from another
+    // version or another set of columns (say, more teachers) is refused, not silently mixed.
+    std::string first(header.size() + 1, '\0');
+    const ssize_t n = ::pread(fd_, first.data(), first.size(), 0);
+    first.resize(n > 0 ? std::size_t(n) : 0);
+    if (first != header + "\n") {
+      ::close(fd_);
+      fd_ = -1;
+      const std::size_t eol = first.find('\n');
+      const std::string old = eol == std::string::npos ? first + "..." : first.substr(0, eol);
+      throw std::runtime_error(path + ": its columns (" + old + ") are not the ones this run logs (" + header +
+                               "); move the file aside or write to another folder");
+    }
+  }
 }
 
 LogFile::LogFile(LogFile&& o) noexcept : fd_(o.fd_), path_(std::move(o.path_)) { o.fd_ = -1; }

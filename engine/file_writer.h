@@ -38,7 +38,8 @@ bool is_temp_name(const std::string& filename);
 class LogFile {
  public:
   LogFile() = default;
-  // Opens `path` for appending; writes `header` (plus a newline) first when the file is new or empty.
+  // Opens `path` for appending; writes `header` (plus a newline) first when the file is new or empty,
+  // and throws (naming the file) when a non-empty file starts with another header.
   LogFile(const std::string& path, const std::string& header);
   LogFile(LogFile&& o) noexcept;
   LogFile& operator=(LogFile&& o) noexcept;

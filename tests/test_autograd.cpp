@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "engine/adam.h"
 #include "engine/gradcheck.h"
@@ -24,6 +25,31 @@ TEST_CASE("backward walks the tape in reverse and sums fan-in") {
   CHECK(x.grad().data<double>()[0] == doctest::Approx(3 + 2));
   x.zero_grad();
   CHECK(x.grad().data<double>()[0] == 0);
+}
+
+TEST_CASE("the reverse pass frees what a record saved as soon as it has walked past it") {
+  // b saves a sentinel, as an op saves its input; a runs after b in the reverse pass and must find b's
+  // closure (and with it every tensor b saved) already gone, not merely at the end of backward().
+  Var x(Tensor::from({2}, std::vector<double>{1, 2}), true, "x");
+  std::weak_ptr<int> saved_by_b;
+  std::weak_ptr<VarImpl> out_of_b;
+  bool b_gone_when_a_ran = false;
+  Var loss;
+  {
+    Var a = record_op("a", x.value().clone(), {x}, [x, &saved_by_b, &out_of_b, &b_gone_when_a_ran](const Tensor& g) {
+      b_gone_when_a_ran = saved_by_b.expired() && out_of_b.expired();
+      x.grad().add_(g);
+    });
+    auto sentinel = std::make_shared<int>(7);
+    saved_by_b = sentinel;
+    Var b = record_op("b", a.value().clone(), {a}, [a, sentinel](const Tensor& g) { a.grad().add_(g); });
+    out_of_b = b.shared();
+    loss = sum(b);
+  }
+  CHECK(!saved_by_b.expired());
+  backward(loss);
+  CHECK(b_gone_when_a_ran);
+  CHECK(x.grad().data<double>()[1] == 1);
 }
 
 TEST_CASE("no-grad scopes record nothing and constants get no gradient") {

@@ -98,7 +98,8 @@ TEST_CASE("resuming a finished run validates its last step once, without a dupli
   std::ifstream log(out / "train_log.csv");
   std::string header;
   std::getline(log, header);
-  CHECK(header.find(",skipped,at_min_depth,at_max_depth,capped_targets,win_teacher0") != std::string::npos);
+  CHECK(header.find(",skipped,at_min_depth,at_max_depth,capped_targets,mem_peak_live_mib,mem_pool_mib,mem_rss_mib,win_teacher0") !=
+        std::string::npos);
 }
 
 namespace {
@@ -350,6 +351,20 @@ TEST_CASE("outputs: atomic, never over a non-regular file, existing files kept w
     CHECK(fs::exists(d / "out/a/frame_depth.png"));
     CHECK(fs::exists(d / "out/b/frame_depth.png"));
     CHECK(slurp(d / "out/a/frame_depth.png") != slurp(d / "out/b/frame_depth.png"));
+  }
+  SUBCASE("a log written with other columns is refused, never appended to") {
+    const fs::path log = d / "other_columns.csv";
+    spit(log, "step,loss\n1,0.5\n");
+    { LogFile same(log.string(), "step,loss"); same.append_line("2,0.25"); }
+    CHECK(slurp(log) == "step,loss\n1,0.5\n2,0.25\n");
+    std::string err;
+    try {
+      LogFile other(log.string(), "step,loss,mem_rss_mib");
+    } catch (const std::exception& e) {
+      err = e.what();
+    }
+    CHECK(err.find("other_columns.csv: its columns (step,loss) are not the ones this run logs") != std::string::npos);
+    CHECK(slurp(log) == "step,loss\n1,0.5\n2,0.25\n");
   }
   SUBCASE("a full device: the write fails naming the file, the old file stays, no temporary is left") {
     spit(d / "target.bin", "old content");

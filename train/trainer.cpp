@@ -319,7 +319,8 @@ void Trainer::log_row(const StepStats& s) {
   if (!root_) return;
   if (!csv_.is_open()) {
     std::string header = "step,epoch,loss,loss_md,loss_co,loss_st,loss_sm,loss_sz,mean_q,warmup,lr_depth,lr_pose,"
-                         "step_seconds,wait_seconds,skipped,at_min_depth,at_max_depth,capped_targets";
+                         "step_seconds,wait_seconds,skipped,at_min_depth,at_max_depth,capped_targets,mem_peak_live_mib,"
+                         "mem_pool_mib,mem_rss_mib";
     for (size_t i = 0; i < s.win_fraction.size(); ++i) header += ",win_teacher" + std::to_string(i);
     csv_ = LogFile((fs::path(cfg_.checkpoint_path) / "train_log.csv").string(), header);
   }
@@ -328,7 +329,8 @@ void Trainer::log_row(const StepStats& s) {
                 s.epoch, s.loss.total_value, s.loss.md, s.loss.co, s.loss.st, s.loss.sm, s.loss.sz, s.mean_q,
                 int(s.warmup), s.lr_depth, s.lr_pose, s.step_seconds, s.wait_seconds, int(!s.nonfinite.empty()));
   std::string row = buf;
-  std::snprintf(buf, sizeof buf, ",%.5f,%.5f,%.5f", s.at_min_depth, s.at_max_depth, s.capped_targets);
+  std::snprintf(buf, sizeof buf, ",%.5f,%.5f,%.5f,%.1f,%.1f,%.1f", s.at_min_depth, s.at_max_depth, s.capped_targets,
+                s.mem_peak_live_mib, s.mem_pool_mib, s.mem_rss_mib);
   row += buf;
   for (double f : s.win_fraction) {
     std::snprintf(buf, sizeof buf, ",%.5f", f);
@@ -495,6 +497,13 @@ std::optional<ValidationResult> Trainer::run() {
       s.lr_pose = opt_pose_ ? opt_pose_->lr() : 0.0;
       s.wait_seconds = wait;
       s.step_seconds = seconds_since(t0);
+      {
+        const PoolStats ps = pool_stats();
+        constexpr double kMiB = 1024.0 * 1024.0;
+        s.mem_peak_live_mib = double(ps.bytes_live_peak) / kMiB;
+        s.mem_pool_mib = double(ps.bytes_live + ps.bytes_cached) / kMiB;
+        s.mem_rss_mib = double(resident_bytes()) / kMiB;
+      }
       if (!s.nonfinite.empty()) {
         if (!cfg_.skip_nonfinite_steps) {
           // The weights in memory are those after step_ - 1: save them, if they are finite, so no good

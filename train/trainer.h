@@ -39,6 +39,9 @@ struct StepStats {
   // Fractions of the student's predicted pixels within 1% of the depth bounds m and M (a pile-up at M
   // is how a student learns "far" from far returns or textureless surfaces), and of targets capped.
   double at_min_depth = 0, at_max_depth = 0, capped_targets = 0;
+  // This process's memory after the step, in MiB: the most tensor bytes live at once during it, the
+  // bytes the tensor pool holds (live + cached for reuse), and the resident set the system reports.
+  double mem_peak_live_mib = 0, mem_pool_mib = 0, mem_rss_mib = 0;
 };
 
 struct ValidationResult {
