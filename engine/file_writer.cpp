@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <span>
 #include <stdexcept>
 #include <thread>
 
@@ -50,17 +51,23 @@ bool kill_now_for_test() {
   return target > 0 && ++count == target;
 }
 
-void write_all(int fd, const char* p, std::size_t n, const std::string& path, bool inject_kill) {
-  std::size_t off = 0;
-  const std::size_t kill_at = inject_kill ? n / 2 : SIZE_MAX;
-  while (off < n) {
-    std::size_t chunk = std::min<std::size_t>(n - off, std::size_t(1) << 26);
-    if (kill_at != SIZE_MAX && off < kill_at) chunk = std::min(chunk, kill_at - off);
-    ssize_t k = ::write(fd, p + off, chunk);
-    if (k < 0 && errno == EINTR) continue;
-    if (k <= 0) throw write_error(path, "write failed", k < 0 ? errno : ENOSPC);
-    off += std::size_t(k);
-    if (off == kill_at) ::raise(SIGKILL);
+// Writes the pieces one after another; with inject_kill, raises SIGKILL once half of all their bytes are out.
+void write_all(int fd, std::span<const std::string_view> pieces, const std::string& path, bool inject_kill) {
+  std::size_t total = 0, done = 0;
+  for (std::string_view v : pieces) total += v.size();
+  const std::size_t kill_at = inject_kill ? total / 2 : SIZE_MAX;
+  for (std::string_view v : pieces) {
+    std::size_t off = 0;
+    while (off < v.size()) {
+      std::size_t chunk = std::min<std::size_t>(v.size() - off, std::size_t(1) << 26);
+      if (done < kill_at) chunk = std::min(chunk, kill_at - done);
+      ssize_t k = ::write(fd, v.data() + off, chunk);
+      if (k < 0 && errno == EINTR) continue;
+      if (k <= 0) throw write_error(path, "write failed", k < 0 ? errno : ENOSPC);
+      off += std::size_t(k);
+      done += std::size_t(k);
+      if (done == kill_at) ::raise(SIGKILL);
+    }
   }
 }
 
@@ -82,6 +89,10 @@ void check_output_target(const std::string& path) {
 }
 
 void write_file_atomic(const std::string& path, std::string_view bytes, WriteOptions opt) {
+  write_file_atomic(path, std::span<const std::string_view>(&bytes, 1), opt);
+}
+
+void write_file_atomic(const std::string& path, std::span<const std::string_view> pieces, WriteOptions opt) {
   if (path.empty()) throw std::invalid_argument("write_file_atomic: empty path");
   check_output_target(path);
   const fs::path target(path);
@@ -105,7 +116,7 @@ void write_file_atomic(const std::string& path, std::string_view bytes, WriteOpt
     if (held >= 0) ::close(held);
   };
   try {
-    write_all(fd, bytes.data(), bytes.size(), path, opt.durable && kill_now_for_test());
+    write_all(fd, pieces, path, opt.durable && kill_now_for_test());
     if (opt.durable && ::fsync(fd) != 0) throw write_error(path, "fsync failed", errno);
   } catch (...) {
     ::close(fd);
@@ -225,7 +236,8 @@ void LogFile::append_line(std::string_view line) {
   std::string s(line);
   s += '\n';
   // O_APPEND with one write per line: a crash leaves at most one partial last line.
-  write_all(fd_, s.data(), s.size(), path_, false);
+  const std::string_view piece = s;
+  write_all(fd_, std::span<const std::string_view>(&piece, 1), path_, false);
 }
 
 void trim_csv_log(const std::string& path, int64_t max_step) {

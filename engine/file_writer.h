@@ -12,6 +12,7 @@
 // Logs that grow during a run (CSV) are appended through LogFile, whose every write is checked.
 #include <cstdint>
 #include <string>
+#include <span>
 #include <string_view>
 
 namespace mondi {
@@ -23,6 +24,8 @@ struct WriteOptions {
 
 // Writes `bytes` as `path` atomically (see above). Throws std::runtime_error naming `path`.
 void write_file_atomic(const std::string& path, std::string_view bytes, WriteOptions opt = {});
+// The same for a file made of several pieces, written in order without joining them in memory first.
+void write_file_atomic(const std::string& path, std::span<const std::string_view> pieces, WriteOptions opt = {});
 
 // Throws unless `path` is absent or a regular file (checked before a command starts long work).
 void check_output_target(const std::string& path);

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <string_view>
+#include <vector>
 
 #include "engine/crc32.h"
 #include "engine/file_reader.h"
@@ -57,8 +59,13 @@ std::string Checkpoint::meta_or(const std::string& key, const std::string& fallb
   return it == meta.end() ? fallback : it->second;
 }
 
+// The file is the headers (held here, a few KiB) interleaved with the tensors' bytes, which are
+// written from the tensors themselves: saving a checkpoint needs no second copy of the weights.
 void save_checkpoint(const std::string& path, const Checkpoint& ckpt) {
-  Writer w;
+  std::vector<Writer> heads(ckpt.tensors.size() + 2);
+  std::vector<std::string_view> pieces;
+  pieces.reserve(2 * ckpt.tensors.size() + 2);
+  Writer& w = heads[0];
   w.bytes(kMagic, 8);
   w.pod(kVersion);
   w.pod(uint32_t(ckpt.meta.size()));
@@ -67,20 +74,27 @@ void save_checkpoint(const std::string& path, const Checkpoint& ckpt) {
     w.str(v);
   }
   w.pod(uint32_t(ckpt.tensors.size()));
-  for (auto& [name, t] : ckpt.tensors) {
-    w.str(name);
-    w.pod(uint8_t(t.dtype() == DType::F32 ? 0 : 1));
-    w.pod(uint8_t(t.rank()));
-    for (int i = 0; i < t.rank(); ++i) w.pod(int64_t(t.dim(i)));
-    w.pod(uint64_t(t.bytes()));
-    w.pod(crc32(t.raw(), t.bytes()));
-    w.bytes(t.raw(), t.bytes());
+  pieces.push_back(w.buf);
+  uint32_t total_crc = crc32(w.buf.data(), w.buf.size());
+  for (std::size_t i = 0; i < ckpt.tensors.size(); ++i) {
+    const auto& [name, t] = ckpt.tensors[i];
+    Writer& h = heads[i + 1];
+    h.str(name);
+    h.pod(uint8_t(t.dtype() == DType::F32 ? 0 : 1));
+    h.pod(uint8_t(t.rank()));
+    for (int d = 0; d < t.rank(); ++d) h.pod(int64_t(t.dim(d)));
+    h.pod(uint64_t(t.bytes()));
+    h.pod(crc32(t.raw(), t.bytes()));
+    const std::string_view data(static_cast<const char*>(t.raw()), t.bytes());
+    total_crc = crc32(data.data(), data.size(), crc32(h.buf.data(), h.buf.size(), total_crc));
+    pieces.push_back(h.buf);
+    pieces.push_back(data);
   }
-  const uint32_t total_crc = crc32(w.buf.data(), w.buf.size());
-  w.bytes(kTrailer, 8);
-  w.pod(total_crc);
-
-  write_file_atomic(path, w.buf, {.durable = true, .make_parents = true});
+  Writer& tail = heads.back();
+  tail.bytes(kTrailer, 8);
+  tail.pod(total_crc);
+  pieces.push_back(tail.buf);
+  write_file_atomic(path, pieces, {.durable = true, .make_parents = true});
 }
 
 Checkpoint load_checkpoint(const std::string& path) {
