@@ -28,7 +28,7 @@ Var record_impl(const char* op, Tensor value, const Var* inputs, std::size_t n, 
 }  // namespace
 
 Var::Var(Tensor value, bool requires_grad, std::string name)
-    : impl_(std::make_shared<VarImpl>(VarImpl{std::move(value), Tensor(), requires_grad, std::move(name)})) {}
+    : impl_(std::make_shared<VarImpl>(VarImpl{std::move(value), Tensor(), requires_grad, std::move(name), {}})) {}
 
 Tensor& Var::grad() const {
   if (!impl_->grad.defined()) impl_->grad = Tensor::zeros(impl_->value.shape(), impl_->value.dtype());

@@ -30,6 +30,9 @@ struct VarImpl {
   Tensor grad;  // undefined until first written (parameters get an arena slice up front)
   bool requires_grad = false;
   std::string name;
+  // For a recorded output that is cheap to recompute from inputs the reverse pass keeps alive anyway
+  // (a concatenation, a nearest upsampling): recomputes it, bit for bit. See drop_rebuildable().
+  std::function<Tensor()> rebuild;
 };
 
 class Var {
@@ -38,8 +41,24 @@ class Var {
   explicit Var(Tensor value, bool requires_grad = false, std::string name = {});
 
   bool defined() const { return impl_ != nullptr; }
-  const Tensor& value() const { return impl_->value; }
-  Tensor& value() { return impl_->value; }
+  // The value; one given up by drop_rebuildable() is recomputed on this first read after it.
+  const Tensor& value() const {
+    if (!impl_->value.defined() && impl_->rebuild) impl_->value = impl_->rebuild();
+    return impl_->value;
+  }
+  Tensor& value() {
+    if (!impl_->value.defined() && impl_->rebuild) impl_->value = impl_->rebuild();
+    return impl_->value;
+  }
+  // Frees the value of a rebuildable output (see VarImpl::rebuild) when nothing else shares its storage;
+  // an op calls it once its forward has read the value. Shape and dtype stay. A concatenation feeding a
+  // convolution is then held only as the pieces it is made of, and remade when the convolution's backward
+  // reads it. Returns whether the value was freed.
+  bool drop_rebuildable() const {
+    if (!impl_ || !impl_->rebuild || !impl_->value.sole_owner()) return false;
+    impl_->value.release_storage();
+    return true;
+  }
   // The gradient buffer, created as zeros (same shape/dtype as the value) on first access.
   Tensor& grad() const;
   // For a backward pass that writes every element of the gradient: the buffer, and in `fresh` whether it

@@ -64,7 +64,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
                                   std::to_string(b->slice.size()));
     scope = *b;
   }
-  return record_op(name, y, {x, w}, [x, w, g, y, act, scope](const Tensor& gy_out) {
+  Var out = record_op(name, y, {x, w}, [x, w, g, y, act, scope](const Tensor& gy_out) {
     Tensor masked;
     if (act.active()) {
       const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
@@ -126,6 +126,9 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       }
     });
   });
+  // The forward has read x; a concatenation or upsampling is remade when the backward reads it.
+  if (out.requires_grad()) x.drop_rebuildable();
+  return out;
 }
 
 Var depthwise_separable_conv2d(const Var& x, const Var& w_dw, const Var& w_pw, int stride, ConvActivation act) {

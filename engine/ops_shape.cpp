@@ -61,21 +61,26 @@ Var concat(const std::vector<Var>& xs, int axis) {
                                     " differ outside axis " + std::to_string(a));
     out[a] += x.shape()[a];
   }
-  Tensor y = Tensor::empty(out, xs[0].dtype());
   int64_t outer, inner;
   split_dims(out, a, outer, inner);
-  int64_t off = 0;
-  for (auto& x : xs) {
-    copy_block(x.value(), x.shape()[a], 0, y, out[a], off, x.shape()[a], outer, inner, false);
-    off += x.shape()[a];
-  }
-  return record_op("concat", y, xs, [xs, a, out, outer, inner](const Tensor& g) {
+  auto values = [xs, a, out, outer, inner] {
+    Tensor y = Tensor::empty(out, xs[0].dtype());
+    int64_t off = 0;
+    for (auto& x : xs) {
+      copy_block(x.value(), x.shape()[a], 0, y, out[a], off, x.shape()[a], outer, inner, false);
+      off += x.shape()[a];
+    }
+    return y;
+  };
+  Var y = record_op("concat", values(), xs, [xs, a, out, outer, inner](const Tensor& g) {
     int64_t off = 0;
     for (auto& x : xs) {
       if (x.requires_grad()) copy_block(g, out[a], off, x.grad(), x.shape()[a], 0, x.shape()[a], outer, inner, true);
       off += x.shape()[a];
     }
   });
+  if (y.requires_grad()) y.impl()->rebuild = values;
+  return y;
 }
 
 Var slice(const Var& x, int axis, int64_t start, int64_t length) {
@@ -122,24 +127,27 @@ Var resize_nearest(const Var& x, int64_t Ho, int64_t Wo) {
   check_rank(x.value(), 4, "resize_nearest");
   const int64_t N = x.dim(0), H = x.dim(1), W = x.dim(2), C = x.dim(3);
   if (Ho < 1 || Wo < 1) throw std::invalid_argument("resize_nearest: output size must be positive");
-  Tensor y = Tensor::empty({N, Ho, Wo, C}, x.dtype());
   // src = ⌊dst·in/out⌋ in exact integer arithmetic.
   auto src_of = [](int64_t d, int64_t in, int64_t out) { return d * in / out; };
-  dispatch(x.dtype(), [&](auto t) {
-    using T = decltype(t);
-    const T* px = x.value().data<T>();
-    T* py = y.data<T>();
+  auto values = [x, N, H, W, C, Ho, Wo, src_of] {
+    Tensor y = Tensor::empty({N, Ho, Wo, C}, x.dtype());
+    dispatch(x.dtype(), [&](auto t) {
+      using T = decltype(t);
+      const T* px = x.value().data<T>();
+      T* py = y.data<T>();
 #pragma omp parallel for collapse(2) schedule(static)
-    for (int64_t n = 0; n < N; ++n)
-      for (int64_t oy = 0; oy < Ho; ++oy) {
-        const int64_t iy = src_of(oy, H, Ho);
-        for (int64_t ox = 0; ox < Wo; ++ox) {
-          const T* s = px + ((n * H + iy) * W + src_of(ox, W, Wo)) * C;
-          std::memcpy(py + ((n * Ho + oy) * Wo + ox) * C, s, sizeof(T) * C);
+      for (int64_t n = 0; n < N; ++n)
+        for (int64_t oy = 0; oy < Ho; ++oy) {
+          const int64_t iy = src_of(oy, H, Ho);
+          for (int64_t ox = 0; ox < Wo; ++ox) {
+            const T* s = px + ((n * H + iy) * W + src_of(ox, W, Wo)) * C;
+            std::memcpy(py + ((n * Ho + oy) * Wo + ox) * C, s, sizeof(T) * C);
+          }
         }
-      }
-  });
-  return record_op("resize_nearest", y, {x}, [x, N, H, W, C, Ho, Wo, src_of](const Tensor& g) {
+    });
+    return y;
+  };
+  Var y = record_op("resize_nearest", values(), {x}, [x, N, H, W, C, Ho, Wo, src_of](const Tensor& g) {
     if (!x.requires_grad()) return;
     dispatch(g.dtype(), [&](auto t) {
       using T = decltype(t);
@@ -158,6 +166,8 @@ Var resize_nearest(const Var& x, int64_t Ho, int64_t Wo) {
         }
     });
   });
+  if (y.requires_grad()) y.impl()->rebuild = values;
+  return y;
 }
 
 }  // namespace mondi

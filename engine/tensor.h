@@ -70,6 +70,13 @@ class Tensor {
   std::vector<double> to_vector() const;
 
   bool same_storage(const Tensor& o) const { return storage_ == o.storage_; }
+  // True when no other tensor (view or copy) shares this one's storage.
+  bool sole_owner() const { return storage_ && storage_.use_count() == 1; }
+  // Gives the storage up; shape and dtype stay, defined() becomes false.
+  void release_storage() {
+    storage_.reset();
+    offset_ = 0;
+  }
 
  private:
   std::shared_ptr<Storage> storage_;

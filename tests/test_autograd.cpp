@@ -52,6 +52,59 @@ TEST_CASE("the reverse pass frees what a record saved as soon as it has walked p
   CHECK(x.grad().data<double>()[1] == 1);
 }
 
+TEST_CASE("a concatenation or upsampling feeding a convolution is freed after the forward and remade bit for bit") {
+  // The same graph twice: once as it runs, once with an extra handle on the concatenation's and the
+  // upsampling's values, which keeps them from being dropped. Outputs and gradients must be identical.
+  auto make = [](int64_t n, uint32_t seed) {
+    Tensor t = Tensor::empty({n});
+    float* p = t.data<float>();
+    for (int64_t i = 0; i < n; ++i) p[i] = float(int((i * 2654435761u + seed) % 2001) - 1000) / 1000.0f;
+    return t;
+  };
+  struct Run {
+    std::vector<float> out, ga, gb, gw1, gw2;
+    bool dropped = false;
+  };
+  auto run = [&](bool keep) {
+    Var a(make(2 * 5 * 6 * 3, 1).reshape({2, 5, 6, 3}), true), b(make(2 * 5 * 6 * 2, 2).reshape({2, 5, 6, 2}), true);
+    Var w1(make(3 * 3 * 5 * 4, 3).reshape({3, 3, 5, 4}), true), w2(make(3 * 3 * 4 * 2, 4).reshape({3, 3, 4, 2}), true);
+    Run r;
+    Var loss;
+    {
+      Var c = concat({a, b}, -1);
+      Tensor hold_c = keep ? c.value() : Tensor();
+      Var y = conv2d(c, w1, {1, -1, 1, {ConvActivation::Kind::Leaky, 0.1}});
+      r.dropped = !c.impl()->value.defined();
+      Var u = resize_nearest(y, 10, 12);
+      Tensor hold_u = keep ? u.value() : Tensor();
+      Var z = conv2d(u, w2);
+      r.dropped = r.dropped && !u.impl()->value.defined();
+      r.out = std::vector<float>(z.value().data<float>(), z.value().data<float>() + z.numel());
+      loss = sum(mul(z, z));
+    }
+    backward(loss);
+    auto grad = [](const Var& v) { return std::vector<float>(v.grad().data<float>(), v.grad().data<float>() + v.numel()); };
+    r.ga = grad(a), r.gb = grad(b), r.gw1 = grad(w1), r.gw2 = grad(w2);
+    return r;
+  };
+  const Run dropped = run(false), kept = run(true);
+  CHECK(dropped.dropped);
+  CHECK(!kept.dropped);
+  CHECK(dropped.out == kept.out);
+  CHECK(dropped.ga == kept.ga);
+  CHECK(dropped.gb == kept.gb);
+  CHECK(dropped.gw1 == kept.gw1);
+  CHECK(dropped.gw2 == kept.gw2);
+  // A later forward read of a dropped value remakes it.
+  Var a(make(6, 5).reshape({1, 1, 2, 3}), true), b(make(2, 6).reshape({1, 1, 2, 1}), true);
+  Var c = concat({a, b}, -1);
+  const std::vector<float> before(c.value().data<float>(), c.value().data<float>() + 8);
+  Var y = conv2d(c, Var(make(4, 7).reshape({1, 1, 4, 1}), true));
+  CHECK(!c.impl()->value.defined());
+  CHECK(std::vector<float>(c.value().data<float>(), c.value().data<float>() + 8) == before);
+  clear_tape();
+}
+
 TEST_CASE("no-grad scopes record nothing and constants get no gradient") {
   Var x(Tensor::from({2}, std::vector<double>{1, 2}), true);
   {
