@@ -6,13 +6,15 @@
 # Prints the time of every step (the first one includes touching fresh memory) and the peak RSS.
 #
 # Usage: bench/time_train_step.sh [--batch N] [--steps N] [--ranks N] [--build DIR] [--work DIR] [--perf]
+#                                 [--extra "ARGS"]
 #   defaults: --batch 1 --steps 4 --ranks 1 --build build --work /tmp/mondi_step_bench (data is reused)
+#   --extra passes ARGS on to `mondi train` (e.g. --extra --keep_activations).
 #   --ranks N runs `mpirun -np N` (OMP_NUM_THREADS threads each; peak RSS is then the largest rank's).
 #   --perf attaches `perf record -g` once step 1 is logged and prints steps 2..N by op class
 #   (bench/profile_step.py; build with -fno-omit-frame-pointer for whole call chains).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BATCH=1; STEPS=4; RANKS=1; BUILD=build; WORK=/tmp/mondi_step_bench; PERF=0
+BATCH=1; STEPS=4; RANKS=1; BUILD=build; WORK=/tmp/mondi_step_bench; PERF=0; EXTRA=
 while (($#)); do
   case "$1" in
     --batch) BATCH="$2"; shift ;;
@@ -21,7 +23,8 @@ while (($#)); do
     --build) BUILD="$2"; shift ;;
     --work) WORK="$2"; shift ;;
     --perf) PERF=1 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --extra) EXTRA="$2"; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "time_train_step.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -52,6 +55,8 @@ TRAIN=($MONDI train --train_image0_path ${TR}_image_1500.txt --train_sparse_dept
   --train_intrinsics0_path ${TR}_intrinsics_1500.txt --train_teacher_output0_paths "${T[@]}"
   --n_batch $BATCH --n_height 448 --n_width 576 --epoch_pose_for_ensemble 1 --max_steps $STEPS
   --n_checkpoint 0 --n_summary 0 --quiet --checkpoint_path "$RUN")
+read -r -a EXTRA_ARGS <<< "$EXTRA"
+TRAIN+=("${EXTRA_ARGS[@]}")
 if ((PERF)); then
   ((RANKS == 1 && STEPS >= 2)) || { echo "time_train_step.sh: --perf needs one rank and --steps >= 2" >&2; exit 2; }
   FREQ=199

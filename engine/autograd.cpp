@@ -1,5 +1,6 @@
 #include "engine/autograd.h"
 
+#include <atomic>
 #include <stdexcept>
 
 namespace mondi {
@@ -44,6 +45,12 @@ Tensor& Var::grad_for_write(bool& fresh) const {
 void Var::zero_grad() const {
   if (impl_->grad.defined()) impl_->grad.zero();
 }
+
+namespace {
+std::atomic<bool> g_remake_cheap_outputs{true};
+}  // namespace
+void set_remake_cheap_outputs(bool on) { g_remake_cheap_outputs = on; }
+bool remake_cheap_outputs() { return g_remake_cheap_outputs; }
 
 bool grad_enabled() { return g_grad_enabled; }
 NoGrad::NoGrad() : prev_(g_grad_enabled) { g_grad_enabled = false; }

@@ -25,6 +25,11 @@
 
 namespace mondi {
 
+// Whether drop_rebuildable() frees values (default: yes). Remaking them costs a copy pass in backward
+// (about 3% of a batch-1 training step at 448x576) and saves their memory (235 MiB there).
+void set_remake_cheap_outputs(bool on);
+bool remake_cheap_outputs();
+
 struct VarImpl {
   Tensor value;
   Tensor grad;  // undefined until first written (parameters get an arena slice up front)
@@ -55,7 +60,7 @@ class Var {
   // convolution is then held only as the pieces it is made of, and remade when the convolution's backward
   // reads it. Returns whether the value was freed.
   bool drop_rebuildable() const {
-    if (!impl_ || !impl_->rebuild || !impl_->value.sole_owner()) return false;
+    if (!impl_ || !impl_->rebuild || !impl_->value.sole_owner() || !remake_cheap_outputs()) return false;
     impl_->value.release_storage();
     return true;
   }

@@ -257,6 +257,9 @@ void add_run_flags(cli::Flags& f, train::TrainConfig& c, Unbound& u) {
   f.add_bool("--skip_nonfinite_steps",
              "skip (and count) the update of a step whose loss or gradient is not finite; without it the run stops "
              "and saves the state of the last good step", &c.skip_nonfinite_steps, false);
+  f.add_bool("--keep_activations",
+             "store concatenations and upsamplings from forward to backward instead of remaking them in backward: "
+             "about 3% faster, 235 MiB more at batch 1, 448x576; results are bit-identical", &c.keep_activations, false);
 }
 
 // The settings that need the whole command line: enums by name, schedules, ranges, and defaults that

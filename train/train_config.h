@@ -58,6 +58,9 @@ struct TrainConfig {
   // A step whose loss or any weight gradient is not finite: stop with the state of the last good
   // step (default), or skip that step's update and count it.
   bool skip_nonfinite_steps = false;
+  // Keep concatenations and upsamplings stored from forward to backward instead of remaking them in
+  // backward (faster by a copy pass, larger by their memory); results are identical either way.
+  bool keep_activations = false;
 };
 
 // The released code's settings for a dataset and network: the dataset's pool sizes, depth range, crop,

@@ -54,6 +54,7 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
     throw std::invalid_argument("--supervision_types: with --ensemble_method none at least one of monocular, stereo "
                                 "is needed");
   if (cfg_.n_batch < 1) throw std::invalid_argument("--n_batch must be positive");
+  set_remake_cheap_outputs(!cfg_.keep_activations);
   cfg_.depth_net.validate();
   // With several processes, rank 0 alone writes (checkpoints, logs, summaries) and talks.
   root_ = ProcessGroup::world().rank() == 0;
