@@ -348,8 +348,26 @@ TEST_CASE("import-rgbd: a TUM folder with rgb.txt, depth.txt and groundtruth.txt
   CHECK(p.to_next[15] == 1.0);
   Tensor g = read_depth((out / "data" / in.filename() / "ground_truth" / "100.033000.png").string());
   CHECK(g.at({3, 4}) == std::floor(1.1 * 256) / 256);
+  CHECK(r.n_triplets_posed == 2);
+  // The motion capture lost the last frame: the second triplet (frames 1, 2, 3) has no pose, so no pose
+  // list is written, and the result says how many triplets lack one.
+  {
+    std::ifstream all(in / "groundtruth.txt");
+    std::string text, line;
+    for (int i = 0; i < 4 && std::getline(all, line); ++i) text += line + "\n";  // header + frames 0..2
+    all.close();
+    std::ofstream(in / "groundtruth.txt") << text;
+  }
+  auto out2 = temp_folder("import_tum_txt_gap_out");
+  o.output = out2.string();
+  r = import_rgbd(o);
+  CHECK(r.n_triplets == 2);
+  CHECK(r.n_triplets_posed == 1);
+  CHECK_FALSE(r.wrote_poses);
+  CHECK_FALSE(fs::exists(out2 / "train_pose.txt"));
   fs::remove_all(in);
   fs::remove_all(out);
+  fs::remove_all(out2);
 }
 
 TEST_CASE("import-rgbd errors name the folder") {

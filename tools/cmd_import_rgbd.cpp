@@ -80,9 +80,15 @@ int run(const std::vector<std::string>& args) {
     const auto& K = r.sequence.K;
     std::printf("import-rgbd: %s layout, %zu frames, depth scale %g -> %s\n", r.sequence.format.c_str(),
                 r.sequence.frames.size(), r.sequence.depth_scale, o.output.c_str());
-    std::printf("  %lld triplets, %lld single frames, %.1f sparse points per frame, poses %s\n",
-                (long long)r.n_triplets, (long long)r.n_singles,
-                double(r.n_points_total) / double(r.sequence.frames.size()), r.wrote_poses ? "written" : "not available");
+    std::string poses = "poses written (train_pose.txt)";
+    if (!r.wrote_poses)
+      poses = r.n_triplets_posed == 0
+                  ? "no poses"
+                  : "no pose list: " + std::to_string(r.n_triplets - r.n_triplets_posed) + " of " +
+                        std::to_string(r.n_triplets) + " triplets lack a pose for one of their frames, and " +
+                        "--use_given_pose needs one for every triplet";
+    std::printf("  %lld triplets, %lld single frames, %.1f sparse points per frame, %s\n", (long long)r.n_triplets,
+                (long long)r.n_singles, double(r.n_points_total) / double(r.sequence.frames.size()), poses.c_str());
     std::printf("  K = [%g 0 %g; 0 %g %g; 0 0 1], median depth %.3f m\n", K[0], K[2], K[4], K[5], r.median_depth);
     for (const auto& l : r.lists) std::printf("  %s\n", l.c_str());
   }

@@ -329,6 +329,7 @@ ImportResult import_rgbd(const ImportOptions& o) {
         p.to_next = mat4_mul(mat4_rigid_inverse(fn_.camera_to_world), f.camera_to_world);
         write_pose_file((base / "pose" / (f.name + ".txt")).string(), p);
         tr_pose.push_back(rel(base / "pose" / (f.name + ".txt"), root));
+        ++res.n_triplets_posed;
       } else {
         all_triplets_posed = false;
       }

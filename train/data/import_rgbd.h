@@ -69,7 +69,8 @@ RgbdSequence scan_rgbd_folder(const ImportOptions& options);
 struct ImportResult {
   RgbdSequence sequence;
   int64_t n_triplets = 0, n_singles = 0, n_points_total = 0;
-  bool wrote_poses = false;
+  bool wrote_poses = false;          // train_pose.txt, written only when every triplet has a pose
+  int64_t n_triplets_posed = 0;      // triplets whose three frames all have a pose
   std::vector<std::string> lists;  // list files written
   int64_t n_frames_without_points = 0;
   double median_depth = 0;             // median over frames of each frame's median valid depth (m)
