@@ -121,9 +121,9 @@ TEST_CASE("pool blocks of every size are aligned, hold their bytes, and large on
   ts.clear();
   pool_trim_window();
   pool_trim_window();  // a window with nothing live: the region's top falls to what is live
-  // The space a freed 4 MiB block leaves serves two 2 MiB ones: the pool holds what is live at most,
-  // not the peak of every size.
-  { Tensor big = Tensor::empty({int64_t(1) << 20}); }
+  // The space a freed block of 4 MiB (and 4 KiB, room for red zones under ASan) leaves serves two 2 MiB
+  // ones: the pool holds what is live at most, not the peak of every size.
+  { Tensor big = Tensor::empty({(int64_t(1) << 20) + 1024}); }
   const auto s1 = pool_stats();
   {
     Tensor a = Tensor::empty({int64_t(1) << 19}), b = Tensor::empty({int64_t(1) << 19});
