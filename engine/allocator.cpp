@@ -102,6 +102,14 @@ struct Region {
     committed = from;
     return n;
   }
+  // Lowers the top to max(keep, end of the highest live block), gives the pages above it back and starts
+  // a new high-water window. Returns how many bytes the top fell.
+  std::size_t trim_to(std::size_t keep) {
+    const std::size_t lowered = ranges.shrink_top(keep);
+    decommit_from(ranges.top());
+    ranges.reset_high_water();
+    return lowered;
+  }
 };
 
 struct Pool {
@@ -212,11 +220,7 @@ void pool_release_cached() {
     for (void* p : v) std::free(p);
   P.free_lists.clear();
   P.list_cached = 0;
-  if (P.region.base) {
-    P.region.ranges.shrink_top(0);
-    P.region.decommit_from(P.region.ranges.top());
-    P.region.ranges.reset_high_water();
-  }
+  if (P.region.base) P.region.trim_to(0);
 }
 
 std::size_t pool_trim_window() {
@@ -237,9 +241,7 @@ std::size_t pool_trim_window() {
     }
     if (P.region.base) {
       // The region keeps what the window reached at its highest; the rest of its top goes back.
-      freed += P.region.ranges.shrink_top(P.region.ranges.high_water());
-      P.region.decommit_from(P.region.ranges.top());
-      P.region.ranges.reset_high_water();
+      freed += P.region.trim_to(P.region.ranges.high_water());
     }
     P.stats.bytes_live_peak = P.stats.bytes_live;
   }

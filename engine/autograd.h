@@ -47,14 +47,8 @@ class Var {
 
   bool defined() const { return impl_ != nullptr; }
   // The value; one given up by drop_rebuildable() is recomputed on this first read after it.
-  const Tensor& value() const {
-    if (!impl_->value.defined() && impl_->rebuild) impl_->value = impl_->rebuild();
-    return impl_->value;
-  }
-  Tensor& value() {
-    if (!impl_->value.defined() && impl_->rebuild) impl_->value = impl_->rebuild();
-    return impl_->value;
-  }
+  const Tensor& value() const { return remade_value(); }
+  Tensor& value() { return remade_value(); }
   // Frees the value of a rebuildable output (see VarImpl::rebuild) when nothing else shares its storage;
   // an op calls it once its forward has read the value. Shape and dtype stay. A concatenation feeding a
   // convolution is then held only as the pieces it is made of, and remade when the convolution's backward
@@ -83,6 +77,10 @@ class Var {
   const std::shared_ptr<VarImpl>& shared() const { return impl_; }
 
  private:
+  Tensor& remade_value() const {
+    if (!impl_->value.defined() && impl_->rebuild) impl_->value = impl_->rebuild();
+    return impl_->value;
+  }
   std::shared_ptr<VarImpl> impl_;
 };
 
