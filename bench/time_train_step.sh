@@ -6,15 +6,17 @@
 # Prints the time of every step (the first one includes touching fresh memory) and the peak RSS.
 #
 # Usage: bench/time_train_step.sh [--batch N] [--steps N] [--ranks N] [--build DIR] [--work DIR] [--perf]
-#                                 [--extra "ARGS"]
+#                                 [--profile] [--peak_gflops P] [--extra "ARGS"]
 #   defaults: --batch 1 --steps 4 --ranks 1 --build build --work /tmp/mondi_step_bench (data is reused)
+#   --profile runs `mondi train --profile` and prints steps 2..N by op class (bench/op_profile_table.py;
+#   --peak_gflops: the FMA peak of the cores used, from bench_conv, to show the convolutions' share of it).
 #   --extra passes ARGS on to `mondi train` (e.g. --extra --keep_activations).
 #   --ranks N runs `mpirun -np N` (OMP_NUM_THREADS threads each; peak RSS is then the largest rank's).
 #   --perf attaches `perf record -g` once step 1 is logged and prints steps 2..N by op class
 #   (bench/profile_step.py; build with -fno-omit-frame-pointer for whole call chains).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BATCH=1; STEPS=4; RANKS=1; BUILD=build; WORK=/tmp/mondi_step_bench; PERF=0; EXTRA=
+BATCH=1; STEPS=4; RANKS=1; BUILD=build; WORK=/tmp/mondi_step_bench; PERF=0; PROFILE=0; PEAK=0; EXTRA=
 while (($#)); do
   case "$1" in
     --batch) BATCH="$2"; shift ;;
@@ -23,8 +25,10 @@ while (($#)); do
     --build) BUILD="$2"; shift ;;
     --work) WORK="$2"; shift ;;
     --perf) PERF=1 ;;
+    --profile) PROFILE=1 ;;
+    --peak_gflops) PEAK="$2"; shift ;;
     --extra) EXTRA="$2"; shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "time_train_step.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -57,6 +61,7 @@ TRAIN=($MONDI train --train_image0_path ${TR}_image_1500.txt --train_sparse_dept
   --n_checkpoint 0 --n_summary 0 --quiet --checkpoint_path "$RUN")
 read -r -a EXTRA_ARGS <<< "$EXTRA"
 TRAIN+=("${EXTRA_ARGS[@]}")
+((PROFILE)) && TRAIN+=(--profile)
 if ((PERF)); then
   ((RANKS == 1 && STEPS >= 2)) || { echo "time_train_step.sh: --perf needs one rank and --steps >= 2" >&2; exit 2; }
   FREQ=199
@@ -76,6 +81,10 @@ fi
 echo "batch $BATCH at 448x576, 7 teachers, student + PoseNet ($(nproc) cores, $RANKS rank(s) x OMP_NUM_THREADS=$OMP_NUM_THREADS)"
 awk -F, 'NR > 1 { printf "step %d: %.2f s\n", $1, $13 }' "$RUN/train_log.csv"
 cat "$WORK/time_b$BATCH.txt"
+if ((PROFILE && STEPS >= 2)); then
+  echo "op profile of steps 2..$STEPS (wall time):"
+  bench/op_profile_table.py "$RUN/op_profile.csv" --from_step 2 --peak_gflops "$PEAK"
+fi
 if ((PERF)); then
   echo "profile of steps 2..$STEPS by op class:"
   perf script -i "$WORK/perf_b$BATCH.data" 2>/dev/null | bench/profile_step.py --frequency $FREQ --steps $((STEPS - 1))

@@ -3,6 +3,8 @@
 #include <atomic>
 #include <stdexcept>
 
+#include "engine/op_profile.h"
+
 namespace mondi {
 
 struct TapeRecord {
@@ -78,6 +80,7 @@ void backward(const std::vector<Var>& outputs, const std::vector<Tensor>& seeds)
   }
   for (std::size_t i = 0; i < outputs.size(); ++i) outputs[i].grad().add_(seeds[i].to(outputs[i].dtype()));
   for (auto it = g_tape.rbegin(); it != g_tape.rend(); ++it) {
+    const ProfileScope prof(it->op, ProfilePhase::Backward);
     // A record whose output never received a gradient contributes nothing.
     if (it->out->grad.defined()) {
       it->backward(it->out->grad);

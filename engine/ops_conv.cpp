@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 #include "engine/sample_scope.h"
 #include "kernels/conv2d.h"
 
@@ -34,6 +35,18 @@ kernels::ConvGeom geometry(const Var& x, const Var& w, const Conv2dArgs& a) {
   g.validate();
   return g;
 }
+
+// Profile names (engine/op_profile.h) by kernel class and pass; each pass does 2·macs FLOPs.
+enum ConvPass { kForward, kBackwardData, kBackwardWeights };
+const char* profile_name(const kernels::ConvGeom& g, ConvPass pass) {
+  static const char* const names[4][3] = {
+      {"conv3x3.forward", "conv3x3.backward_data", "conv3x3.backward_weights"},
+      {"conv1x1.forward", "conv1x1.backward_data", "conv1x1.backward_weights"},
+      {"depthwise.forward", "depthwise.backward_data", "depthwise.backward_weights"},
+      {"conv_kxk.forward", "conv_kxk.backward_data", "conv_kxk.backward_weights"}};
+  const int cls = g.depthwise() ? 2 : g.KH == 1 && g.KW == 1 ? 1 : g.KH == 3 && g.KW == 3 ? 0 : 3;
+  return names[cls][pass];
+}
 }  // namespace
 
 // y = φ(x ⋆ w);  g = dy ⊙ φ'(y);  dx += g ⋆ᵀ w;  dw += xᵀ ⋆ g  (kernels/conv2d.h). float64 runs the
@@ -41,6 +54,7 @@ kernels::ConvGeom geometry(const Var& x, const Var& w, const Conv2dArgs& a) {
 // the fixed tree (engine/sample_scope.h).
 Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   const kernels::ConvGeom g = geometry(x, w, args);
+  const ProfileScope prof(profile_name(g, kForward), ProfilePhase::Forward, 2 * g.macs());
   const ConvActivation act = args.act;
   if (act.kind == ConvActivation::Kind::Leaky && !(act.slope >= 0))
     throw std::invalid_argument("conv2d: fused leaky ReLU needs a slope >= 0");
@@ -83,6 +97,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
     }
     const Tensor& gy = act.active() ? masked : gy_out;
     if (scope && w.requires_grad()) {
+      const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs());
       run_kernel(gy.dtype(), [&](auto t, auto fast) {
         using T = decltype(t);
         kernels::ConvGeom one = g;
@@ -112,6 +127,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       if (x.requires_grad()) {
         // A first gradient for x is written, not added to zeros: for a full-resolution map that saves
         // filling it and reading it back (0 + a = a, so the values are the same).
+        const ProfileScope prof(profile_name(g, kBackwardData), ProfilePhase::Backward, 2 * g.macs());
         if constexpr (fast) {
           bool fresh = false;
           Tensor& gx = x.grad_for_write(fresh);
@@ -121,6 +137,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
         }
       }
       if (w.requires_grad() && !per_sample_w) {
+        const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs());
         if constexpr (fast) kernels::conv2d_backward_weights(g, px, pg, w.grad().data<T>());
         else kernels::conv2d_backward_weights_ref(g, px, pg, w.grad().data<T>());
       }

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 
 namespace mondi {
 
@@ -149,6 +150,7 @@ void check_binary(const Var& a, const Var& b, const char* what) {
 }  // namespace
 
 Var add(const Var& a, const Var& b) {
+  const ProfileScope prof("add");
   check_binary(a, b, "add");
   Shape s = broadcast_shape(a.shape(), b.shape(), "add");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
@@ -162,6 +164,7 @@ Var add(const Var& a, const Var& b) {
 }
 
 Var sub(const Var& a, const Var& b) {
+  const ProfileScope prof("sub");
   check_binary(a, b, "sub");
   Shape s = broadcast_shape(a.shape(), b.shape(), "sub");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
@@ -183,6 +186,7 @@ Var sub(const Var& a, const Var& b) {
 }
 
 Var mul(const Var& a, const Var& b) {
+  const ProfileScope prof("mul");
   check_binary(a, b, "mul");
   Shape s = broadcast_shape(a.shape(), b.shape(), "mul");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
@@ -199,6 +203,7 @@ Var mul(const Var& a, const Var& b) {
 }
 
 Var div(const Var& a, const Var& b) {
+  const ProfileScope prof("div");
   check_binary(a, b, "div");
   Shape s = broadcast_shape(a.shape(), b.shape(), "div");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
@@ -215,6 +220,7 @@ Var div(const Var& a, const Var& b) {
 }
 
 Var add_scalar(const Var& a, double s) {
+  const ProfileScope prof("add_scalar");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
     using T = decltype(t);
     return unary_map(a.value(), [s](T x) { return x + T(s); });
@@ -225,6 +231,7 @@ Var add_scalar(const Var& a, double s) {
 }
 
 Var mul_scalar(const Var& a, double s) {
+  const ProfileScope prof("mul_scalar");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
     using T = decltype(t);
     return unary_map(a.value(), [s](T x) { return x * T(s); });
@@ -241,6 +248,7 @@ Var neg(const Var& a) { return mul_scalar(a, -1.0); }
 
 #define MONDI_UNARY(NAME, FWD, DERIV)                                                   \
   Var NAME(const Var& a) {                                                               \
+    const ProfileScope prof(#NAME);                                                      \
     Tensor y = dispatch(a.dtype(), [&](auto t) {                                         \
       using T = decltype(t);                                                             \
       return unary_map(a.value(), [](T x) { return FWD; });                              \
@@ -262,6 +270,7 @@ MONDI_UNARY(square, x * x, T(2) * x)
 #undef MONDI_UNARY
 
 Var clamp(const Var& a, double lo, double hi) {
+  const ProfileScope prof("clamp");
   Tensor y = dispatch(a.dtype(), [&](auto t) {
     using T = decltype(t);
     return unary_map(a.value(), [lo, hi](T x) { return std::min(std::max(x, T(lo)), T(hi)); });

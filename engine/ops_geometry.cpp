@@ -5,6 +5,7 @@
 #include <string>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 #include "kernels/backproject.h"
 #include "kernels/reproject.h"
 
@@ -34,6 +35,7 @@ void check_depth(const Var& d, const char* what) {
 }  // namespace
 
 Var pose_from_axis_angle(const Var& v) {
+  const ProfileScope prof("pose_from_axis_angle");
   if (v.value().rank() < 1 || v.dim(-1) != 6 || v.numel() % 6 != 0)
     throw std::invalid_argument("pose_from_axis_angle: expected [N][6] (axis-angle, translation), got " +
                                 shape_str(v.shape()));
@@ -53,6 +55,7 @@ Var pose_from_axis_angle(const Var& v) {
 }
 
 Var reproject_coords(const Var& depth, const Tensor& K, const Var& pose) {
+  const ProfileScope prof("reproject_coords");
   check_depth(depth, "reproject_coords");
   const int N = batch_of(depth, "reproject_coords"), H = int(depth.dim(1)), W = int(depth.dim(2));
   check_shape(pose.value(), {N, 4, 4}, "reproject_coords pose");
@@ -79,6 +82,7 @@ Var reproject_coords(const Var& depth, const Tensor& K, const Var& pose) {
 }
 
 Var stereo_coords(const Var& depth, const Tensor& fb) {
+  const ProfileScope prof("stereo_coords");
   check_depth(depth, "stereo_coords");
   const int N = batch_of(depth, "stereo_coords"), H = int(depth.dim(1)), W = int(depth.dim(2));
   if (!fb.defined() || fb.numel() != N)
@@ -121,6 +125,7 @@ kernels::SampleGeom sample_geom(const Tensor& image, const Tensor& coords, kerne
 }  // namespace
 
 Var grid_sample(const Var& image, const Var& coords, kernels::Padding padding) {
+  const ProfileScope prof("grid_sample");
   const kernels::SampleGeom g = sample_geom(image.value(), coords.value(), padding, "grid_sample");
   Tensor out = Tensor::empty({g.N, g.Ho, g.Wo, g.C}, image.dtype());
   run_kernel(image.dtype(), [&](auto t, auto fast) {
@@ -157,6 +162,7 @@ Tensor sample_validity(const Tensor& coords, int H, int W) {
 }
 
 Var backproject(const Var& z, const Tensor& K) {
+  const ProfileScope prof("backproject");
   check_depth(z, "backproject");
   const int N = batch_of(z, "backproject"), h = int(z.dim(1)), w = int(z.dim(2));
   Tensor Kt = intrinsics_as(K, N, z.dtype(), "backproject");

@@ -5,11 +5,13 @@
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 #include "kernels/maxpool2d.h"
 
 namespace mondi {
 
 Var max_pool2d(const Var& x, int k, int stride, int pad) {
+  const ProfileScope prof("max_pool2d");
   check_rank(x.value(), 4, "max_pool2d");
   kernels::PoolGeom g{int(x.dim(0)), int(x.dim(1)), int(x.dim(2)), int(x.dim(3)), k, stride, pad};
   if (k < 1 || stride < 1 || pad < 0 || 2 * pad > k || g.Ho() < 1 || g.Wo() < 1)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 #include "engine/sample_scope.h"
 
 namespace mondi {
@@ -19,6 +20,7 @@ namespace mondi {
 // so M counts every sample of the batch and every process gets the same statistics and gradients.
 Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor running_mean, Tensor running_var,
                      double momentum, double eps, const std::string& layer) {
+  const ProfileScope prof("batch_norm_train");
   const int64_t C = x.dim(-1), M_local = x.numel() / C;
   std::optional<SampleBatch> scope;
   if (const SampleBatch* b = current_sample_batch()) {

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 #include "kernels/photometric.h"
 
 namespace mondi {
@@ -31,6 +32,7 @@ template <class T> T* grad_or_null(const Var& v) { return v.requires_grad() ? v.
 
 // s = Σ_ch score(SSIM(a, b));  da, db from the fused transpose-box backward (kernels/ssim.h).
 Var ssim_residual(const Var& a, const Var& b, kernels::SsimScore mode) {
+  const ProfileScope prof("ssim_residual");
   const Nhwc d = image_dims(a.value(), "ssim_residual image a (NHWC)");
   check_same_shape(b.value(), a.value(), "ssim_residual image b");
   check_dtype(b.value(), a.dtype(), "ssim_residual image b");
@@ -54,6 +56,7 @@ Var ssim_residual(const Var& a, const Var& b, kernels::SsimScore mode) {
 
 // c = Σ_ch |a − b|;  da += gc·sign(a − b), db −= gc·sign(a − b).
 Var color_l1(const Var& a, const Var& b) {
+  const ProfileScope prof("color_l1");
   const Nhwc d = image_dims(a.value(), "color_l1 image a (NHWC)");
   check_same_shape(b.value(), a.value(), "color_l1 image b");
   check_dtype(b.value(), a.dtype(), "color_l1 image b");
@@ -77,6 +80,7 @@ Var color_l1(const Var& a, const Var& b) {
 
 // ℓ_sm = mean(λx|∂x d|) + mean(λy|∂y d|)  (kernels/photometric.h).
 Var smoothness_loss(const Var& depth, const Tensor& image, const Tensor& weight) {
+  const ProfileScope prof("smoothness_loss");
   const Nhwc d = image_dims(depth.value(), "smoothness_loss depth (NHWC)");
   if (d.C != 1) throw std::invalid_argument("smoothness_loss: depth must have 1 channel, got " + shape_str(depth.shape()));
   const Nhwc im = image_dims(image, "smoothness_loss image (NHWC)");
@@ -106,6 +110,7 @@ Var smoothness_loss(const Var& depth, const Tensor& image, const Tensor& weight)
 
 // ℓ_sz = mean_n [Σ v|d − z| / Σ v]  (kernels/photometric.h).
 Var sparse_l1_loss(const Var& depth, const Tensor& z, const Tensor& v) {
+  const ProfileScope prof("sparse_l1_loss");
   const Nhwc d = image_dims(depth.value(), "sparse_l1_loss depth (NHWC)");
   if (d.C != 1) throw std::invalid_argument("sparse_l1_loss: depth must have 1 channel, got " + shape_str(depth.shape()));
   check_map(z, depth.shape(), depth.dtype(), "sparse_l1_loss sparse depth");

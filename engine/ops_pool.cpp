@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 #include "kernels/pool.h"
 
 namespace mondi {
@@ -12,6 +13,7 @@ namespace {
 
 // y = pool_s(x), arg recorded per output; dx(arg(p)) += dy(p).
 Var pool_op(const char* name, kernels::PoolKind kind, const Var& x, int s) {
+  const ProfileScope prof(name);
   check_rank(x.value(), 4, name);
   const int N = int(x.dim(0)), H = int(x.dim(1)), W = int(x.dim(2)), C = int(x.dim(3));
   Tensor y = Tensor::empty(x.shape(), x.dtype());

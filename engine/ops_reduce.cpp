@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 
 namespace mondi {
 namespace {
@@ -28,6 +29,7 @@ template <class T> double sum_fixed_order(const T* x, int64_t n) {
 }
 
 Var sum_scaled(const Var& x, double scale, const char* name) {
+  const ProfileScope prof(name);
   Tensor y = Tensor::empty({1}, x.dtype());
   dispatch(x.dtype(), [&](auto t) {
     using T = decltype(t);
@@ -47,6 +49,7 @@ Var sum_scaled(const Var& x, double scale, const char* name) {
 }
 
 Var reduce_axes(const Var& x, const std::vector<int>& axes, bool mean, const char* name) {
+  const ProfileScope prof(name);
   const int r = x.value().rank();
   Shape out = x.shape();
   int64_t count = 1;

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "engine/dispatch.h"
+#include "engine/op_profile.h"
 
 namespace mondi {
 namespace {
@@ -47,6 +48,7 @@ void copy_block(const Tensor& src, int64_t src_axis, int64_t src_off, Tensor& ds
 }  // namespace
 
 Var concat(const std::vector<Var>& xs, int axis) {
+  const ProfileScope prof("concat");
   if (xs.empty()) throw std::invalid_argument("concat: no inputs");
   const int r = xs[0].value().rank();
   const int a = norm_axis(axis, r, "concat");
@@ -79,11 +81,16 @@ Var concat(const std::vector<Var>& xs, int axis) {
       off += x.shape()[a];
     }
   });
-  if (y.requires_grad()) y.impl()->rebuild = values;
+  if (y.requires_grad())
+    y.impl()->rebuild = [values] {
+      const ProfileScope remake("concat.remake", ProfilePhase::Backward);
+      return values();
+    };
   return y;
 }
 
 Var slice(const Var& x, int axis, int64_t start, int64_t length) {
+  const ProfileScope prof("slice");
   const int a = norm_axis(axis, x.value().rank(), "slice");
   const Shape& s = x.shape();
   if (start < 0 || length < 0 || start + length > s[a])
@@ -124,6 +131,7 @@ Var reshape(const Var& x, const Shape& shape) {
 }
 
 Var resize_nearest(const Var& x, int64_t Ho, int64_t Wo) {
+  const ProfileScope prof("resize_nearest");
   check_rank(x.value(), 4, "resize_nearest");
   const int64_t N = x.dim(0), H = x.dim(1), W = x.dim(2), C = x.dim(3);
   if (Ho < 1 || Wo < 1) throw std::invalid_argument("resize_nearest: output size must be positive");
@@ -166,7 +174,11 @@ Var resize_nearest(const Var& x, int64_t Ho, int64_t Wo) {
         }
     });
   });
-  if (y.requires_grad()) y.impl()->rebuild = values;
+  if (y.requires_grad())
+    y.impl()->rebuild = [values] {
+      const ProfileScope remake("resize_nearest.remake", ProfilePhase::Backward);
+      return values();
+    };
   return y;
 }
 

@@ -4,9 +4,11 @@
 
 #include <omp.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <vector>
 
 #include "engine/image_file.h"
@@ -164,6 +166,50 @@ TEST_CASE("1 and 2 threads give bit-identical training") {
   }
   omp_set_num_threads(saved);
   CHECK(std::memcmp(p[0].data(), p[1].data(), p[0].size() * sizeof(float)) == 0);
+}
+
+TEST_CASE("--profile writes each step's time by op, adding up to its step time, and changes no result") {
+  std::vector<float> p[2];
+  std::string profile_csv;
+  for (int k = 0; k < 2; ++k) {
+    train::TrainConfig c = tiny_config("profile" + std::to_string(k), true);
+    c.max_steps = 3;
+    c.profile = k == 1;
+    train::Trainer t(c);
+    t.run();
+    p[k] = params_of(t);
+    CHECK(fs::exists(c.checkpoint_path + "/op_profile.csv") == c.profile);
+    if (c.profile) profile_csv = c.checkpoint_path + "/op_profile.csv";
+  }
+  CHECK(std::memcmp(p[0].data(), p[1].data(), p[0].size() * sizeof(float)) == 0);
+  std::ifstream f(profile_csv);
+  std::string line;
+  std::getline(f, line);
+  CHECK(line == "step,op,phase,calls,seconds,gflop");
+  std::map<int, double> sum;
+  std::map<std::string, double> gflop;
+  double untimed_min = 1;
+  while (std::getline(f, line)) {
+    std::vector<std::string> col;
+    for (size_t a = 0, b; a <= line.size(); a = b + 1) {
+      b = std::min(line.find(',', a), line.size());
+      col.push_back(line.substr(a, b - a));
+    }
+    REQUIRE(col.size() == 6);
+    sum[std::stoi(col[0])] += std::stod(col[4]);
+    gflop[col[1]] += std::stod(col[5]);
+    if (col[1] == "untimed") untimed_min = std::min(untimed_min, std::stod(col[4]));
+  }
+  const auto step_seconds = column(fs::path(profile_csv).parent_path().string() + "/train_log.csv", 12);
+  REQUIRE(sum.size() == 3);
+  REQUIRE(step_seconds.size() == 3);
+  // Each row is printed to 1 µs and step_seconds to 0.1 ms.
+  for (int s = 1; s <= 3; ++s) CHECK(std::abs(sum[s] - step_seconds[size_t(s - 1)]) < 1e-3);
+  CHECK(untimed_min > -1e-4);
+  for (const char* op : {"conv3x3.forward", "conv3x3.backward_data", "conv3x3.backward_weights", "conv1x1.forward"})
+    CHECK_MESSAGE(gflop[op] > 0, op);
+  for (const char* op : {"teacher_selection", "adam", "grid_sample", "ssim_residual", "batch_norm_train"})
+    CHECK_MESSAGE(gflop.count(op) == 1, op);
 }
 
 TEST_CASE("bad configurations fail with messages naming the flag") {

@@ -61,6 +61,8 @@ struct TrainConfig {
   // Keep concatenations and upsamplings stored from forward to backward instead of remaking them in
   // backward (faster by a copy pass, larger by their memory); results are identical either way.
   bool keep_activations = false;
+  // Write op_profile.csv: every step's wall time by op and phase (engine/op_profile.h).
+  bool profile = false;
 };
 
 // The released code's settings for a dataset and network: the dataset's pool sizes, depth range, crop,

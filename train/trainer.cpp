@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "engine/allocator.h"
+#include "engine/op_profile.h"
 #include "engine/ops.h"
 #include "engine/ops_geometry.h"
 #include "engine/png.h"
@@ -55,6 +56,7 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
                                 "is needed");
   if (cfg_.n_batch < 1) throw std::invalid_argument("--n_batch must be positive");
   set_remake_cheap_outputs(!cfg_.keep_activations);
+  set_op_profiling(cfg_.profile);
   cfg_.depth_net.validate();
   // With several processes, rank 0 alone writes (checkpoints, logs, summaries) and talks.
   root_ = ProcessGroup::world().rank() == 0;
@@ -233,18 +235,26 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
           v.pose = pose.value();
           views.push_back(v);
         }
+      const ProfileScope prof("teacher_selection");
       ens = select_teachers(cfg_.ensemble, s.image, s.teachers, views, s.K, s.sparse_depth, s.validity, cfg_.seed,
                             uint64_t(step_));
     }
     LossTerms loss = compute_loss(cfg_.loss, depth, s.image, recon, ens, s.sparse_depth, s.validity, use_distillation);
-    dparams.zero_grad();
+    {
+      const ProfileScope prof("zero_grad", ProfilePhase::Backward);
+      dparams.zero_grad();
+    }
     backward(mul_scalar(loss.total, inv_B));
-    grad_sum.add(slice.lo + k, dparams.grads().data<float>());
+    {
+      const ProfileScope prof("gradient_tree_sum", ProfilePhase::Backward);
+      grad_sum.add(slice.lo + k, dparams.grads().data<float>());
+    }
     for (std::size_t v = 0; v < pose_grad.size(); ++v) {
       const Tensor g = temporal[v].second.grad();
       std::copy(g.data<float>(), g.data<float>() + 16, pose_grad[v].data<float>() + k * 16);
     }
 
+    const ProfileScope prof_stats("step_statistics");
     std::vector<double> row(std::size_t(n_stats), 0.0);
     row[kLoss] = loss.total_value, row[kMd] = loss.md, row[kCo] = loss.co, row[kSt] = loss.st;
     row[kSm] = loss.sm, row[kSz] = loss.sz;
@@ -277,13 +287,17 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
 
   // 3. The pose network's backward, from the per-sample pose gradients.
   if (pose_) {
+    const ProfileScope prof("zero_grad", ProfilePhase::Backward);
     pose_->params().zero_grad();
     put_tape(pose_tape);
     backward(pose_out, pose_grad);
   }
 
   // 4. Sums over the whole batch, the same on every process.
-  pg.finish(grad_sum, dparams.grads().data<float>());
+  {
+    const ProfileScope prof("gradient_tree_sum", ProfilePhase::Backward);
+    pg.finish(grad_sum, dparams.grads().data<float>());
+  }
   std::vector<double> stats(static_cast<std::size_t>(n_stats));
   pg.finish(stat_sum, stats.data());
   st.loss.total_value = stats[kLoss] / double(B);
@@ -296,8 +310,11 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
   if (st.nonfinite.empty()) st.nonfinite = nonfinite_in(dparams.grads(), "depth-net gradient");
   if (st.nonfinite.empty() && pose_) st.nonfinite = nonfinite_in(pose_->params().grads(), "pose-net gradient");
   if (!st.nonfinite.empty()) return st;
-  opt_depth_->step();
-  if (opt_pose_) opt_pose_->step();
+  {
+    const ProfileScope prof("adam", ProfilePhase::Backward);
+    opt_depth_->step();
+    if (opt_pose_) opt_pose_->step();
+  }
 
   const double pixels = stats[kPixels];
   st.mean_q = stats[kQ] / pixels;
@@ -338,6 +355,29 @@ void Trainer::log_row(const StepStats& s) {
     row += buf;
   }
   csv_.append_line(row);
+}
+
+void Trainer::log_profile(const StepStats& s) {
+  std::vector<ProfileEntry> prof = take_op_profile();
+  if (!root_) return;
+  if (!profile_log_.is_open())
+    profile_log_ = LogFile((fs::path(cfg_.checkpoint_path) / "op_profile.csv").string(),
+                           "step,op,phase,calls,seconds,gflop");
+  // The step's wall time outside every scope (data handed over, the loop's own code) and the wait
+  // for the loader close the sum, so each step's rows add up to its step_seconds.
+  double timed = 0;
+  for (const ProfileEntry& e : prof) timed += e.seconds;
+  std::string rows;
+  char buf[256];
+  for (const ProfileEntry& e : prof) {
+    std::snprintf(buf, sizeof buf, "%lld,%s,%s,%lld,%.6f,%.4f\n", (long long)s.step, e.name.c_str(),
+                  phase_name(e.phase), (long long)e.calls, e.seconds, e.flops * 1e-9);
+    rows += buf;
+  }
+  std::snprintf(buf, sizeof buf, "%lld,loader_wait,forward,1,%.6f,0\n%lld,untimed,forward,1,%.6f,0", (long long)s.step,
+                s.wait_seconds, (long long)s.step, s.step_seconds - s.wait_seconds - timed);
+  rows += buf;
+  profile_log_.append_line(rows);
 }
 
 void Trainer::write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens) {
@@ -422,7 +462,7 @@ std::optional<ValidationResult> Trainer::run() {
                  pose_ ? (", pose net " + std::to_string(pose_->params().trainable_numel()) + " params").c_str() : "");
   Progress progress("train", total);
   std::optional<ValidationResult> last_val;
-  for (const char* log : {"train_log.csv", "validation.csv"}) {
+  for (const char* log : {"train_log.csv", "validation.csv", "op_profile.csv"}) {
     const std::string path = (fs::path(cfg_.checkpoint_path) / log).string();
     // A resumed run replays the steps after its checkpoint: drop their rows so no step is logged
     // twice. A fresh run starts fresh logs.
@@ -488,6 +528,7 @@ std::optional<ValidationResult> Trainer::run() {
     data::Batch b;
     if (first == 0) std::fill(wins_.begin(), wins_.end(), 0);
     while (step_ < total) {
+      if (cfg_.profile) take_op_profile();  // what ran between steps (validation, checkpoints) is not the step's
       auto t0 = std::chrono::steady_clock::now();
       if (!loader.next(b)) break;
       const double wait = seconds_since(t0);
@@ -533,6 +574,7 @@ std::optional<ValidationResult> Trainer::run() {
                      (long long)step_, s.nonfinite.c_str(), (long long)skipped_steps_);
       }
       if (cfg_.n_log > 0 && step_ % cfg_.n_log == 0) log_row(s);
+      if (cfg_.profile) log_profile(s);
       pile_sum_ += s.at_max_depth + s.at_min_depth, ++pile_steps_;
       if (!cfg_.quiet) {
         char extra[160];

@@ -70,6 +70,8 @@ class Trainer {
   StepStats train_step(const data::Batch& b, int epoch);
   void write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens);
   void log_row(const StepStats& s);
+  // Appends the op profile of the step just run (engine/op_profile.h) to op_profile.csv.
+  void log_profile(const StepStats& s);
 
   TrainConfig cfg_;
   std::unique_ptr<data::Dataset> train_ds_, val_ds_;
@@ -86,6 +88,7 @@ class Trainer {
   void write_selection_stats() const;
   std::optional<eval::DepthMetrics> best_;
   LogFile csv_;
+  LogFile profile_log_;  // op_profile.csv, with --profile
   int64_t skipped_steps_ = 0;
   int64_t poison_step_ = -1;
   double pile_sum_ = 0;      // Σ (at_min_depth + at_max_depth) since the last checkpoint
