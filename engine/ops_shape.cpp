@@ -2,6 +2,7 @@
 
 #include <cstring>
 #include <stdexcept>
+#include <vector>
 
 #include "engine/dispatch.h"
 #include "engine/op_profile.h"
@@ -45,6 +46,50 @@ void copy_block(const Tensor& src, int64_t src_axis, int64_t src_off, Tensor& ds
   });
 }
 
+// The pieces of a concatenation, each viewed as [outer][width_i] (width_i = its length on the axis ×
+// inner), side by side in the output's rows of Σ width_i.
+struct ConcatPieces {
+  std::vector<int64_t> width, offset;
+  int64_t outer = 0, row = 0;
+};
+
+// y[o][offset_i + k] = x_i[o][k]: one pass over y, row by row, all pieces of a row together (a
+// channel concatenation's pieces are a few floats per pixel each, too short for a pass per piece).
+template <class T>
+void concat_forward(const ConcatPieces& p, const std::vector<const T*>& x, T* y) {
+  const int64_t n = int64_t(x.size());
+#pragma omp parallel for schedule(static) if (p.outer * p.row > 32768)
+  for (int64_t o = 0; o < p.outer; ++o) {
+    T* yo = y + o * p.row;
+    for (int64_t i = 0; i < n; ++i) {
+      const T* xo = x[std::size_t(i)] + o * p.width[std::size_t(i)];
+      T* d = yo + p.offset[std::size_t(i)];
+      for (int64_t k = 0; k < p.width[std::size_t(i)]; ++k) d[k] = xo[k];
+    }
+  }
+}
+
+// dx_i[o][k] (+)= g[o][offset_i + k] for the pieces with dx_i ≠ null: written where add_i is false (a
+// fresh gradient), added otherwise; one pass over g.
+template <class T>
+void concat_backward(const ConcatPieces& p, const T* g, const std::vector<T*>& dx, const std::vector<char>& add) {
+  const int64_t n = int64_t(dx.size());
+#pragma omp parallel for schedule(static) if (p.outer * p.row > 32768)
+  for (int64_t o = 0; o < p.outer; ++o) {
+    const T* go = g + o * p.row;
+    for (int64_t i = 0; i < n; ++i) {
+      if (!dx[std::size_t(i)]) continue;
+      const int64_t w = p.width[std::size_t(i)];
+      T* d = dx[std::size_t(i)] + o * w;
+      const T* s = go + p.offset[std::size_t(i)];
+      if (add[std::size_t(i)])
+        for (int64_t k = 0; k < w; ++k) d[k] += s[k];
+      else
+        for (int64_t k = 0; k < w; ++k) d[k] = s[k];
+    }
+  }
+}
+
 }  // namespace
 
 Var concat(const std::vector<Var>& xs, int axis) {
@@ -63,23 +108,38 @@ Var concat(const std::vector<Var>& xs, int axis) {
                                     " differ outside axis " + std::to_string(a));
     out[a] += x.shape()[a];
   }
-  int64_t outer, inner;
-  split_dims(out, a, outer, inner);
-  auto values = [xs, a, out, outer, inner] {
+  int64_t inner;
+  ConcatPieces p;
+  split_dims(out, a, p.outer, inner);
+  for (auto& x : xs) {
+    p.offset.push_back(p.row);
+    p.width.push_back(x.shape()[a] * inner);
+    p.row += p.width.back();
+  }
+  auto values = [xs, out, p] {
     Tensor y = Tensor::empty(out, xs[0].dtype());
-    int64_t off = 0;
-    for (auto& x : xs) {
-      copy_block(x.value(), x.shape()[a], 0, y, out[a], off, x.shape()[a], outer, inner, false);
-      off += x.shape()[a];
-    }
+    dispatch(y.dtype(), [&](auto t) {
+      using T = decltype(t);
+      std::vector<const T*> src;
+      for (auto& x : xs) src.push_back(x.value().template data<T>());
+      concat_forward(p, src, y.data<T>());
+    });
     return y;
   };
-  Var y = record_op("concat", values(), xs, [xs, a, out, outer, inner](const Tensor& g) {
-    int64_t off = 0;
-    for (auto& x : xs) {
-      if (x.requires_grad()) copy_block(g, out[a], off, x.grad(), x.shape()[a], 0, x.shape()[a], outer, inner, true);
-      off += x.shape()[a];
-    }
+  Var y = record_op("concat", values(), xs, [xs, p](const Tensor& g) {
+    dispatch(g.dtype(), [&](auto t) {
+      using T = decltype(t);
+      // A gradient buffer met for the first time is written, not zeroed and added to (0 + g = g); an
+      // input that appears twice gets its second piece added.
+      std::vector<T*> dx;
+      std::vector<char> add;
+      for (auto& x : xs) {
+        bool fresh = false;
+        dx.push_back(x.requires_grad() ? x.grad_for_write(fresh).template data<T>() : nullptr);
+        add.push_back(!fresh);
+      }
+      concat_backward(p, g.data<T>(), dx, add);
+    });
   });
   if (y.requires_grad())
     y.impl()->rebuild = [values] {

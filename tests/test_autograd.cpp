@@ -105,6 +105,43 @@ TEST_CASE("a concatenation or upsampling feeding a convolution is freed after th
   clear_tape();
 }
 
+TEST_CASE("concat is its element-wise definition, forward and backward, for narrow and wide pieces") {
+  // Channel pieces of 1, 3, 8 and 17 floats per pixel on a map large enough to run in parallel; the
+  // 3-channel piece is also used on its own, so its gradient is added to, not written.
+  const int64_t N = 2, H = 50, W = 70, P = N * H * W;
+  const std::vector<int64_t> widths{1, 3, 8, 17};
+  auto value = [](int64_t i, int64_t p, int64_t c) { return float((i * 131 + p * 7 + c * 3) % 97) - 48.f; };
+  std::vector<Var> xs;
+  for (std::size_t i = 0; i < widths.size(); ++i) {
+    Tensor t = Tensor::empty({N, H, W, widths[i]});
+    for (int64_t p = 0; p < P; ++p)
+      for (int64_t c = 0; c < widths[i]; ++c) t.data<float>()[p * widths[i] + c] = value(int64_t(i), p, c);
+    xs.emplace_back(t, i != 2);  // the 8-channel piece is a constant
+  }
+  Var y = concat(xs, -1);
+  REQUIRE(y.shape() == Shape{N, H, W, 29});
+  bool same = true;
+  for (int64_t p = 0; p < P; ++p)
+    for (int64_t i = 0, off = 0; i < 4; off += widths[std::size_t(i)], ++i)
+      for (int64_t c = 0; c < widths[std::size_t(i)]; ++c) same = same && y.value().data<float>()[p * 29 + off + c] == value(i, p, c);
+  CHECK(same);
+  Tensor seed = Tensor::empty(y.shape());
+  for (int64_t k = 0; k < seed.numel(); ++k) seed.data<float>()[k] = float(k % 13) - 6.f;
+  Tensor seed_own = Tensor::full(xs[1].shape(), 0.5);
+  backward({y, mul_scalar(xs[1], 1.0)}, {seed, seed_own});
+  CHECK(!xs[2].has_grad());
+  same = true;
+  for (int64_t p = 0; p < P; ++p)
+    for (int64_t i = 0, off = 0; i < 4; off += widths[std::size_t(i)], ++i) {
+      if (i == 2) continue;
+      for (int64_t c = 0; c < widths[std::size_t(i)]; ++c) {
+        const float want = seed.data<float>()[p * 29 + off + c] + (i == 1 ? 0.5f : 0.f);
+        same = same && xs[std::size_t(i)].grad().data<float>()[p * widths[std::size_t(i)] + c] == want;
+      }
+    }
+  CHECK(same);
+}
+
 TEST_CASE("no-grad scopes record nothing and constants get no gradient") {
   Var x(Tensor::from({2}, std::vector<double>{1, 2}), true);
   {

@@ -51,6 +51,10 @@ TEST_CASE("gradcheck: shape ops and reductions") {
   Tensor a = random_tensor({2, 3, 4, 2}, 9), b = random_tensor({2, 3, 4, 3}, 10), c = random_tensor({2, 3, 4, 1}, 11);
   expect_ok(gradcheck([](auto& v) { return concat({v[0], v[1], v[2]}); }, {a, b, c}), "concat channels");
   expect_ok(gradcheck([](auto& v) { return concat({v[0], v[1]}, 0); }, {a, a}), "concat batch");
+  expect_ok(gradcheck([](auto& v) { return concat({v[0], v[1], v[0]}, 2); }, {a, random_tensor({2, 3, 1, 2}, 13)}),
+            "concat width, one input twice");
+  expect_ok(gradcheck([](auto& v) { return mul(concat({v[0], v[0]}), concat({v[0], v[0]})); }, {c}),
+            "concat of one input twice, used twice");
   expect_ok(gradcheck([](auto& v) { return mul(split(v[0], {1, 2})[1], split(v[0], {1, 2})[1]); }, {b}), "split");
   expect_ok(gradcheck([](auto& v) { return slice(v[0], 2, 1, 2); }, {b}), "slice");
   expect_ok(gradcheck([](auto& v) { return reshape(v[0], {6, 8}); }, {a}), "reshape");
