@@ -7,8 +7,8 @@
                          --teacher_hash H --teachers T... --run RUN_DIR
       read RUN_DIR/test_eval.txt (and validation.csv, train_log.csv when present) and append to
       DIR/runs.csv, DIR/congruence.csv and DIR/validation.csv
-  native_table.py render --results DIR --config C
-      write DIR/table.md from the recorded runs of configuration C
+  native_table.py render --results DIR [--config C]
+      write DIR/table.md from the recorded runs: one section per configuration (or configuration C only)
   native_table.py selftest --mondi_bin BIN --work DIR
       record and render runs of `mondi eval` on a tiny synthetic set and check what was read (CTest)
 
@@ -166,17 +166,13 @@ def validation_curve(val, ens):
     return out + [""]
 
 
-def cmd_render(a):
-    runs = [r for r in read_rows(os.path.join(a.results, "runs.csv")) if r["config"] == a.config]
-    cong = [r for r in read_rows(os.path.join(a.results, "congruence.csv")) if r["config"] == a.config]
-    val = [r for r in read_rows(os.path.join(a.results, "validation.csv")) if r["config"] == a.config]
+def render_config(config, runs, cong, val):
+    """The markdown section of one configuration: a table per ensemble, then the validation curve."""
+    runs = [r for r in runs if r["config"] == config]
+    cong = [r for r in cong if r["config"] == config]
+    val = [r for r in val if r["config"] == config]
     teachers = {r["row"]: r for r in runs if r["ensemble"] == "teacher"}
-    out = [f"# Native-scale table: `{a.config}`", "",
-           "Written by `tools/native_table.py render` from `runs.csv` (one line per run, per-seed values kept).",
-           "Mean ± sample std over seeds; MAE, RMSE in mm, iMAE, iRMSE in 1/km, on the held-out test rooms.",
-           "Congruence (tolerance as `mondi eval`): *beats all* = share of pixels where the student is right and",
-           "every teacher wrong; *neg. flips vs best* = share of pixels the best teacher (lowest MAE) gets right",
-           "and the student wrong.", ""]
+    out = [f"## Configuration `{config}`", ""]
     seen = [r["ensemble"] for r in runs if r["ensemble"] not in ("any", "teacher")]
     for ens in [e for e in ENSEMBLES if e in seen] + sorted(set(seen) - set(ENSEMBLES)):
         rows = [r for r in runs if r["ensemble"] in (ens, "any")]
@@ -185,7 +181,7 @@ def cmd_render(a):
             continue
         members = ens_runs[0]["teachers"].split()
         best = min((t for t in members if t in teachers), key=lambda t: float(teachers[t]["mae"]), default=None)
-        out += [f"## {ens} ensemble: {', '.join(members)}", ""]
+        out += [f"### {ens} ensemble: {', '.join(members)}", ""]
         out += ["| row | seeds | MAE | RMSE | iMAE | iRMSE | beats all % | neg. flips vs best % | val MAE mid → last |",
                 "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
         for name in ROW_ORDER:
@@ -210,9 +206,33 @@ def cmd_render(a):
         if curve:
             out += curve
     commits = sorted({r["commit"] for r in runs})
-    out.append(f"Commits of these runs: {', '.join(commits) if commits else '–'}.")
+    out += [f"Commits of these runs: {', '.join(commits) if commits else '–'}.", ""]
+    return out
+
+
+def cmd_render(a):
+    runs = read_rows(os.path.join(a.results, "runs.csv"))
+    cong = read_rows(os.path.join(a.results, "congruence.csv"))
+    val = read_rows(os.path.join(a.results, "validation.csv"))
+    configs = []
+    for r in runs:
+        if r["config"] not in configs:
+            configs.append(r["config"])
+    if a.config:
+        if a.config not in configs:
+            fail(f"no run of configuration {a.config} in {a.results}/runs.csv")
+        configs = [a.config]
+    out = ["# Native-scale tables", "",
+           "Written by `tools/native_table.py render` from `runs.csv` (one line per run, per-seed values kept),",
+           "one section per configuration, in the order of their first run.",
+           "Mean ± sample std over seeds; MAE, RMSE in mm, iMAE, iRMSE in 1/km, on the held-out test rooms.",
+           "Congruence (tolerance as `mondi eval`): *beats all* = share of pixels where the student is right and",
+           "every teacher wrong; *neg. flips vs best* = share of pixels the best teacher (lowest MAE) gets right",
+           "and the student wrong.", ""]
+    for c in configs:
+        out += render_config(c, runs, cong, val)
     with open(os.path.join(a.results, "table.md"), "w") as f:
-        f.write("\n".join(out) + "\n")
+        f.write("\n".join(out))
     return 0
 
 
@@ -285,7 +305,7 @@ def main():
     for name in ("has", "record", "render"):
         s = sub.add_parser(name)
         s.add_argument("--results", required=True)
-        s.add_argument("--config", required=True)
+        s.add_argument("--config", required=name != "render")
         if name != "render":
             s.add_argument("--ensemble", required=True)
             s.add_argument("--row", required=True)

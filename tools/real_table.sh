@@ -136,5 +136,5 @@ for ens in $ENSEMBLES; do
   run_rows real_$ens "$(teacher_hash "${MAPS[@]}")"
   for t in "${TEACHERS[@]}"; do record_teacher "$t" "$TE/test_teacher_output-$t.txt"; done
 done
-$PY tools/native_table.py render --results "$RESULTS" --config "$CONFIG"
+$PY tools/native_table.py render --results "$RESULTS"
 echo "table: $RESULTS/table.md"

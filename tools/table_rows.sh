@@ -24,17 +24,17 @@ row_flags() {  # the `mondi train` flags that make row $1
 }
 
 # run_rows ENSEMBLE HASH: every (seed, row) of $SEEDS x $ROWS not yet in runs.csv. "none" does not use
-# the ensemble, so it is run once per configuration, under the name "any". The first seed's "ours" run
-# leaves its last training summary as $RESULTS/montage-ENSEMBLE.png.
+# the ensemble, so it is run once per configuration, under the name "any". Each run has its own folder
+# under $OUT/students/$CONFIG. The first "ours" run of an ensemble leaves its last training summary as
+# $RESULTS/montage-ENSEMBLE.png; later runs (other seeds, other configurations) do not replace it.
 run_rows() {
-  local ens=$1 hash=$2 first_seed seed row key dir
-  first_seed=$(echo $SEEDS | cut -d' ' -f1)
+  local ens=$1 hash=$2 seed row key dir
   for seed in $SEEDS; do
     for row in $ROWS; do
       key=$ens; [[ $row == none ]] && key=any
       $PY tools/native_table.py has --results "$RESULTS" --config "$CONFIG" --ensemble "$key" --row "$row" \
         --seed "$seed" && continue
-      dir=$OUT/students/$key/$row/seed$seed
+      dir=$OUT/students/$CONFIG/$key/$row/seed$seed
       echo "== $key / $row / seed $seed: $STEPS steps -> $dir"
       rm -rf "$dir"
       $MONDI train "${STUDENT[@]}" $(row_flags "$row") --train_teacher_output0_paths "${TL[@]}" --seed "$seed" \
@@ -44,7 +44,7 @@ run_rows() {
       $PY tools/native_table.py record --results "$RESULTS" --config "$CONFIG" --ensemble "$key" --row "$row" \
         --seed "$seed" --commit "$COMMIT" --teacher_hash "$([[ $key == any ]] && echo - || echo "$hash")" \
         --teachers "${TEACHERS[@]}" --run "$dir"
-      if [[ $row == mondi && $seed == "$first_seed" ]]; then
+      if [[ $row == mondi && ! -f $RESULTS/montage-$ens.png ]]; then
         cp "$dir/summaries/step$STEPS.png" "$RESULTS/montage-$ens.png"
       fi
     done
