@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include "engine/adam.h"
 #include "engine/gradcheck.h"
@@ -140,6 +142,33 @@ TEST_CASE("concat is its element-wise definition, forward and backward, for narr
       }
     }
   CHECK(same);
+}
+
+TEST_CASE("resize_nearest is its definition, forward and backward, up, down and by odd factors") {
+  // y[n][oy][ox][c] = x[n][⌊oy·H/Ho⌋][⌊ox·W/Wo⌋][c]; dx sums dy over the output pixels taken from it.
+  const int64_t N = 2, H = 7, W = 9, C = 3;
+  for (const auto& [Ho, Wo] : std::vector<std::pair<int64_t, int64_t>>{{14, 18}, {4, 5}, {11, 13}, {7, 9}, {30, 40}}) {
+    Tensor t = Tensor::empty({N, H, W, C});
+    for (int64_t k = 0; k < t.numel(); ++k) t.data<float>()[k] = float(k % 29) - 14.f;
+    Var x(t, true);
+    Var y = resize_nearest(x, Ho, Wo);
+    Tensor seed = Tensor::empty(y.shape());
+    for (int64_t k = 0; k < seed.numel(); ++k) seed.data<float>()[k] = float(k % 11) - 5.f;
+    std::vector<float> want_dx(std::size_t(t.numel()), 0.f);
+    bool same = true;
+    for (int64_t n = 0; n < N; ++n)
+      for (int64_t oy = 0; oy < Ho; ++oy)
+        for (int64_t ox = 0; ox < Wo; ++ox)
+          for (int64_t c = 0; c < C; ++c) {
+            const int64_t src = ((n * H + oy * H / Ho) * W + ox * W / Wo) * C + c, dst = ((n * Ho + oy) * Wo + ox) * C + c;
+            same = same && y.value().data<float>()[dst] == t.data<float>()[src];
+            want_dx[std::size_t(src)] += seed.data<float>()[dst];
+          }
+    CHECK_MESSAGE(same, Ho << "x" << Wo);
+    backward(y, seed);
+    CHECK_MESSAGE(std::vector<float>(x.grad().data<float>(), x.grad().data<float>() + t.numel()) == want_dx,
+                  Ho << "x" << Wo);
+  }
 }
 
 TEST_CASE("no-grad scopes record nothing and constants get no gradient") {
