@@ -143,5 +143,5 @@ for ens in $ENSEMBLES; do
   run_rows "$ens" "$(teacher_hash "${MAPS[@]}")"
   for t in "${TEACHERS[@]}"; do record_teacher "$t" "${TE}_teacher_output_$POINTS-$t.txt"; done
 done
-$PY tools/native_table.py render --results "$RESULTS" --config "$CONFIG"
+$PY tools/native_table.py render --results "$RESULTS"
 echo "table: $RESULTS/table.md"
