@@ -25,7 +25,7 @@ CLASSES = [
     ("1x1 conv backward-weights", r"^conv1x1\.backward_weights/"),
     ("k x k conv (7x7, 5x5), all passes", r"^conv_kxk\."),
     ("depthwise conv, all passes", r"^depthwise\."),
-    ("conv backward: activation mask, per-sample sums", r"^conv2d"),
+    ("conv backward: activation mask", r"^conv2d"),
     ("grid sample (warps)", r"^grid_sample/"),
     ("SSIM", r"^ssim_residual/"),
     ("colour, smoothness, sparse L1", r"^(color_l1|smoothness_loss|sparse_l1_loss)/"),
