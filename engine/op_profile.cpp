@@ -1,9 +1,7 @@
 #include "engine/op_profile.h"
 
-#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstring>
 #include <map>
 #include <mutex>
 #include <utility>
