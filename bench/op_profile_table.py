@@ -1,12 +1,14 @@
 #!/usr/bin/python3
 """Prints the op profile that `mondi train --profile` writes (op_profile.csv) as a markdown table by op class.
 
-  bench/op_profile_table.py RUN/op_profile.csv [--from_step 2] [--peak_gflops P] [--by_op]
+  bench/op_profile_table.py RUN/op_profile.csv [--from_step 2] [--peak_gflops P] [--by_op | --by_shape]
 
 Rows are wall seconds per step, averaged over the steps from --from_step on (the first step also faults
 its memory in, so it is left out by default). Every op's time is exclusive: a kernel timed inside an op
 is not counted again in the op, so the rows add up to the step time. With --peak_gflops (the FMA peak of
 all the cores the run used, e.g. from bench_conv) the convolution rows also show their share of it.
+--by_op prints one row per op and phase, --by_shape one per op, phase and shape (a convolution's layer
+shape, "N×H×W Cin>Cout s<stride>"), so the slow layers of a class can be found.
 bench/time_train_step.sh --profile runs a training step and prints this table.
 """
 import argparse
@@ -56,7 +58,10 @@ def main():
     ap.add_argument("--from_step", type=int, default=2, help="first step counted (default 2)")
     ap.add_argument("--peak_gflops", type=float, default=0.0, help="FMA peak of the cores the run used, GFLOP/s")
     ap.add_argument("--by_op", action="store_true", help="one row per op and phase instead of per class")
+    ap.add_argument("--by_shape", action="store_true", help="one row per op, phase and convolution shape")
     a = ap.parse_args()
+    if a.by_op and a.by_shape:
+        sys.exit("op_profile_table.py: --by_op and --by_shape exclude each other")
     seconds, gflop = collections.defaultdict(float), collections.defaultdict(float)
     steps = set()
     try:
@@ -67,7 +72,8 @@ def main():
                     continue
                 steps.add(step)
                 key = r["op"] + "/" + r["phase"]
-                k = key if a.by_op else classify(key)
+                shape = r.get("shape") or ""  # absent in files written before the column existed
+                k = key if a.by_op else (key + " " + shape).strip() if a.by_shape else classify(key)
                 seconds[k] += float(r["seconds"])
                 gflop[k] += float(r["gflop"])
     except (OSError, KeyError, ValueError) as e:
@@ -78,7 +84,7 @@ def main():
     total = sum(seconds.values()) / n
     peak = " | % of peak" if a.peak_gflops > 0 else ""
     print(f"steps {min(steps)}..{max(steps)} ({n}), {total:.3f} s per step\n")
-    print(f"| {'op / phase' if a.by_op else 'op class'} | s per step | share | GFLOP/s{peak} |")
+    print(f"| {'op / phase shape' if a.by_shape else 'op / phase' if a.by_op else 'op class'} | s per step | share | GFLOP/s{peak} |")
     print("|---|---:|---:|---:|" + ("---:|" if peak else ""))
     for k in sorted(seconds, key=lambda k: -seconds[k]):
         s = seconds[k] / n

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <map>
 #include <mutex>
+#include <set>
+#include <tuple>
 #include <utility>
 
 namespace mondi {
@@ -20,9 +22,10 @@ struct Totals {
 
 struct Profile {
   std::mutex mu;
-  // Keyed by the name's address: the names are literals or tape op names, so this is cheap; entries of
-  // equal text under different addresses are merged when taken.
-  std::map<std::pair<const char*, ProfilePhase>, Totals> totals;
+  // Keyed by the addresses of name and detail: they are literals, tape op names or interned, so this is
+  // cheap; entries of equal text under different addresses are merged when taken.
+  std::map<std::tuple<const char*, const char*, ProfilePhase>, Totals> totals;
+  std::set<std::string> interned;  // node-based: an element's c_str() stays put
 };
 
 Profile& profile() {
@@ -42,8 +45,14 @@ bool op_profiling() { return g_on.load(std::memory_order_relaxed); }
 
 const char* phase_name(ProfilePhase p) { return p == ProfilePhase::Forward ? "forward" : "backward"; }
 
-ProfileScope::ProfileScope(const char* name, ProfilePhase phase, double flops)
-    : name_(name), phase_(phase), on_(op_profiling()), flops_(flops) {
+const char* profile_intern(const std::string& text) {
+  Profile& P = profile();
+  std::lock_guard<std::mutex> lk(P.mu);
+  return P.interned.insert(text).first->c_str();
+}
+
+ProfileScope::ProfileScope(const char* name, ProfilePhase phase, double flops, const char* detail)
+    : name_(name), detail_(detail ? detail : ""), phase_(phase), on_(op_profiling()), flops_(flops) {
   if (!on_) return;
   parent_ = g_top;
   g_top = this;
@@ -57,7 +66,7 @@ ProfileScope::~ProfileScope() {
   if (parent_) parent_->child_ns_ += elapsed;
   Profile& P = profile();
   std::lock_guard<std::mutex> lk(P.mu);
-  Totals& t = P.totals[{name_, phase_}];
+  Totals& t = P.totals[{name_, detail_, phase_}];
   ++t.calls;
   t.ns += elapsed - child_ns_;
   t.flops += flops_;
@@ -65,11 +74,11 @@ ProfileScope::~ProfileScope() {
 
 std::vector<ProfileEntry> take_op_profile() {
   Profile& P = profile();
-  std::map<std::pair<std::string, ProfilePhase>, Totals> merged;
+  std::map<std::tuple<std::string, std::string, ProfilePhase>, Totals> merged;
   {
     std::lock_guard<std::mutex> lk(P.mu);
     for (const auto& [key, t] : P.totals) {
-      Totals& m = merged[{std::string(key.first), key.second}];
+      Totals& m = merged[{std::get<0>(key), std::get<1>(key), std::get<2>(key)}];
       m.calls += t.calls;
       m.ns += t.ns;
       m.flops += t.flops;
@@ -78,7 +87,8 @@ std::vector<ProfileEntry> take_op_profile() {
   }
   std::vector<ProfileEntry> out;
   out.reserve(merged.size());
-  for (const auto& [key, t] : merged) out.push_back({key.first, key.second, t.calls, double(t.ns) * 1e-9, t.flops});
+  for (const auto& [key, t] : merged)
+    out.push_back({std::get<0>(key), std::get<1>(key), std::get<2>(key), t.calls, double(t.ns) * 1e-9, t.flops});
   return out;
 }
 

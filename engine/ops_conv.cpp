@@ -47,6 +47,18 @@ const char* profile_name(const kernels::ConvGeom& g, ConvPass pass) {
   const int cls = g.depthwise() ? 2 : g.KH == 1 && g.KW == 1 ? 1 : g.KH == 3 && g.KW == 3 ? 0 : 3;
   return names[cls][pass];
 }
+
+// The shape that splits a class's profile by layer: "N×H×W Cin>Cout s<stride>", then the kernel size
+// unless it is the class's own, and the groups if there are several (null while profiling is off).
+const char* profile_detail(const kernels::ConvGeom& g) {
+  if (!op_profiling()) return nullptr;
+  std::string d = std::to_string(g.N) + "x" + std::to_string(g.H) + "x" + std::to_string(g.W) + " " +
+                  std::to_string(g.Cin) + ">" + std::to_string(g.Cout) + " s" + std::to_string(g.stride);
+  const bool own_size = !g.depthwise() && g.KH == g.KW && (g.KH == 1 || g.KH == 3);
+  if (!own_size) d += " k" + std::to_string(g.KH) + "x" + std::to_string(g.KW);
+  if (g.groups > 1) d += " g" + std::to_string(g.groups);
+  return profile_intern(d);
+}
 }  // namespace
 
 // y = φ(x ⋆ w);  g = dy ⊙ φ'(y);  dx += g ⋆ᵀ w;  dw += xᵀ ⋆ g  (kernels/conv2d.h). float64 runs the
@@ -54,7 +66,8 @@ const char* profile_name(const kernels::ConvGeom& g, ConvPass pass) {
 // the fixed tree (engine/sample_scope.h).
 Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   const kernels::ConvGeom g = geometry(x, w, args);
-  const ProfileScope prof(profile_name(g, kForward), ProfilePhase::Forward, 2 * g.macs());
+  const char* detail = profile_detail(g);
+  const ProfileScope prof(profile_name(g, kForward), ProfilePhase::Forward, 2 * g.macs(), detail);
   const ConvActivation act = args.act;
   if (act.kind == ConvActivation::Kind::Leaky && !(act.slope >= 0))
     throw std::invalid_argument("conv2d: fused leaky ReLU needs a slope >= 0");
@@ -78,7 +91,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
                                   std::to_string(b->slice.size()));
     scope = *b;
   }
-  Var out = record_op(name, y, {x, w}, [x, w, g, y, act, scope](const Tensor& gy_out) {
+  Var out = record_op(name, y, {x, w}, [x, w, g, y, act, scope, detail](const Tensor& gy_out) {
     Tensor masked;
     if (act.active()) {
       const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
@@ -97,7 +110,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
     }
     const Tensor& gy = act.active() ? masked : gy_out;
     if (scope && w.requires_grad()) {
-      const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs());
+      const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs(), detail);
       run_kernel(gy.dtype(), [&](auto t, auto fast) {
         using T = decltype(t);
         kernels::ConvGeom one = g;
@@ -127,7 +140,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       if (x.requires_grad()) {
         // A first gradient for x is written, not added to zeros: for a full-resolution map that saves
         // filling it and reading it back (0 + a = a, so the values are the same).
-        const ProfileScope prof(profile_name(g, kBackwardData), ProfilePhase::Backward, 2 * g.macs());
+        const ProfileScope prof(profile_name(g, kBackwardData), ProfilePhase::Backward, 2 * g.macs(), detail);
         if constexpr (fast) {
           bool fresh = false;
           Tensor& gx = x.grad_for_write(fresh);
@@ -137,7 +150,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
         }
       }
       if (w.requires_grad() && !per_sample_w) {
-        const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs());
+        const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs(), detail);
         if constexpr (fast) kernels::conv2d_backward_weights(g, px, pg, w.grad().data<T>());
         else kernels::conv2d_backward_weights_ref(g, px, pg, w.grad().data<T>());
       }

@@ -1,5 +1,5 @@
 // The op profile (engine/op_profile.h): exclusive times of nested scopes, call and FLOP counts, the
-// names the convolution uses for its passes, and nothing recorded while profiling is off.
+// names and shape details the convolution uses for its passes, and nothing recorded while profiling is off.
 #include <doctest/doctest.h>
 
 #include <chrono>
@@ -14,9 +14,14 @@ using namespace mondi;
 
 namespace {
 
+// Entries by "name/phase", their details merged.
 std::map<std::string, ProfileEntry> by_key(const std::vector<ProfileEntry>& v) {
   std::map<std::string, ProfileEntry> m;
-  for (const ProfileEntry& e : v) m[e.name + "/" + phase_name(e.phase)] = e;
+  for (const ProfileEntry& e : v) {
+    ProfileEntry& t = m[e.name + "/" + phase_name(e.phase)];
+    t.name = e.name, t.phase = e.phase;
+    t.calls += e.calls, t.seconds += e.seconds, t.flops += e.flops;
+  }
   return m;
 }
 
@@ -90,4 +95,22 @@ TEST_CASE("a convolution's forward and both backward passes are timed under thei
   CHECK(m.count("conv2d/backward") == 1);  // the record itself, around its kernels
   CHECK(m.count("sum/forward") == 1);
   CHECK(m.count("sum/backward") == 1);
+}
+
+TEST_CASE("convolutions of different shapes are kept apart by their detail, equal shapes merged") {
+  Profiling on;
+  Var x(Tensor::full({2, 5, 6, 4}, 0.5)), w(Tensor::full({3, 3, 4, 8}, 0.25));
+  conv2d(x, w, {1, 1, 1});
+  conv2d(x, w, {1, 1, 1});
+  conv2d(x, w, {2, 1, 1});
+  Var wd(Tensor::full({5, 5, 1, 4}, 0.25));
+  conv2d(x, wd, {1, 2, 4});
+  std::map<std::string, ProfileEntry> m;
+  for (const ProfileEntry& e : take_op_profile()) m[e.name + " " + e.detail] = e;
+  REQUIRE(m.size() == 3);
+  CHECK(m.at("conv3x3.forward 2x5x6 4>8 s1").calls == 2);
+  CHECK(m.at("conv3x3.forward 2x5x6 4>8 s2").calls == 1);
+  CHECK(m.at("depthwise.forward 2x5x6 4>4 s1 k5x5 g4").calls == 1);
+  // Equal texts share one interned copy.
+  CHECK(profile_intern("a b") == profile_intern(std::string("a ") + "b"));
 }

@@ -185,7 +185,7 @@ TEST_CASE("--profile writes each step's time by op, adding up to its step time, 
   std::ifstream f(profile_csv);
   std::string line;
   std::getline(f, line);
-  CHECK(line == "step,op,phase,calls,seconds,gflop");
+  CHECK(line == "step,op,phase,calls,seconds,gflop,shape");
   std::map<int, double> sum;
   std::map<std::string, double> gflop;
   double untimed_min = 1;
@@ -195,7 +195,7 @@ TEST_CASE("--profile writes each step's time by op, adding up to its step time, 
       b = std::min(line.find(',', a), line.size());
       col.push_back(line.substr(a, b - a));
     }
-    REQUIRE(col.size() == 6);
+    REQUIRE(col.size() == 7);
     sum[std::stoi(col[0])] += std::stod(col[4]);
     gflop[col[1]] += std::stod(col[5]);
     if (col[1] == "untimed") untimed_min = std::min(untimed_min, std::stod(col[4]));

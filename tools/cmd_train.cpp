@@ -262,7 +262,7 @@ void add_run_flags(cli::Flags& f, train::TrainConfig& c, Unbound& u) {
              "about 3% faster, 235 MiB more at batch 1, 448x576; results are bit-identical", &c.keep_activations, false);
   f.add_bool("--profile",
              "write op_profile.csv in --checkpoint_path: each step's wall time by op (and FLOPs of the convolutions), "
-             "forward and backward apart; results are bit-identical", &c.profile, false);
+             "forward and backward apart, convolutions split by layer shape; results are bit-identical", &c.profile, false);
 }
 
 // The settings that need the whole command line: enums by name, schedules, ranges, and defaults that

@@ -362,7 +362,7 @@ void Trainer::log_profile(const StepStats& s) {
   if (!root_) return;
   if (!profile_log_.is_open())
     profile_log_ = LogFile((fs::path(cfg_.checkpoint_path) / "op_profile.csv").string(),
-                           "step,op,phase,calls,seconds,gflop");
+                           "step,op,phase,calls,seconds,gflop,shape");
   // The step's wall time outside every scope (data handed over, the loop's own code) and the wait
   // for the loader close the sum, so each step's rows add up to its step_seconds.
   double timed = 0;
@@ -370,11 +370,11 @@ void Trainer::log_profile(const StepStats& s) {
   std::string rows;
   char buf[256];
   for (const ProfileEntry& e : prof) {
-    std::snprintf(buf, sizeof buf, "%lld,%s,%s,%lld,%.6f,%.4f\n", (long long)s.step, e.name.c_str(),
-                  phase_name(e.phase), (long long)e.calls, e.seconds, e.flops * 1e-9);
-    rows += buf;
+    std::snprintf(buf, sizeof buf, ",%s,%lld,%.6f,%.4f,", phase_name(e.phase), (long long)e.calls, e.seconds,
+                  e.flops * 1e-9);
+    rows += std::to_string(s.step) + "," + e.name + buf + e.detail + "\n";
   }
-  std::snprintf(buf, sizeof buf, "%lld,loader_wait,forward,1,%.6f,0\n%lld,untimed,forward,1,%.6f,0", (long long)s.step,
+  std::snprintf(buf, sizeof buf, "%lld,loader_wait,forward,1,%.6f,0,\n%lld,untimed,forward,1,%.6f,0,", (long long)s.step,
                 s.wait_seconds, (long long)s.step, s.step_seconds - s.wait_seconds - timed);
   rows += buf;
   profile_log_.append_line(rows);
