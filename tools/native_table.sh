@@ -4,21 +4,23 @@
 # ensembles (unsupervised, supervised, heterogeneous), every row over several seeds.
 #
 # Usage: tools/native_table.sh [--out DIR] [--results DIR] [--ensembles "E..."] [--rows "R..."]
-#                              [--seeds "S..."] [--epochs N] [--skip_setup] [--smoke]
+#                              [--seeds "S..."] [--epochs N] [--teacher_epochs N] [--skip_setup] [--smoke]
 #   --out:       working folder: data, teacher maps, runs (default runs/native; never committed)
 #   --results:   where runs.csv, congruence.csv, validation.csv and table.md go (default docs/results/native)
 #   --ensembles: any of unsupervised supervised heterogeneous (default: all three, in that order)
 #   --rows:      any of none mean median random mondi_no_beta mondi mean_no_unsup (default: all)
 #   --seeds:     student seeds (default "1 2 3"); data and teachers are fixed
-#   --epochs:    student and teacher epochs of 60 steps (default 10; the reference's 50-epoch schedule is
-#                scaled to it)
+#   --epochs:    student epochs of 60 steps (default 10; the reference's 50-epoch schedule is scaled to it)
+#   --teacher_epochs: epochs of the learned teachers (default 10, the same scaled schedule); teachers are
+#                trained once per value and shared by every student configuration
 #   --smoke:     tiny frames and one epoch, to check the pipeline in minutes (its own configuration name)
 # A run whose (ensemble, row, seed) is already in runs.csv with the same configuration is skipped, so the
 # table can be built up over several sittings; docs/native-table.md explains the design.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=runs/native; RESULTS=docs/results/native; ENSEMBLES="unsupervised supervised heterogeneous"
-ROWS="none mean median random mondi_no_beta mondi mean_no_unsup"; SEEDS="1 2 3"; EPOCHS=10; SETUP=1; SMOKE=0
+ROWS="none mean median random mondi_no_beta mondi mean_no_unsup"; SEEDS="1 2 3"; EPOCHS=10; TEACHER_EPOCHS=
+SETUP=1; SMOKE=0
 while (($#)); do
   case "$1" in
     --out) OUT="$2"; shift ;;
@@ -27,6 +29,7 @@ while (($#)); do
     --rows) ROWS="$2"; shift ;;
     --seeds) SEEDS="$2"; shift ;;
     --epochs) EPOCHS="$2"; shift ;;
+    --teacher_epochs) TEACHER_EPOCHS="$2"; shift ;;
     --skip_setup) SETUP=0 ;;
     --smoke) SMOKE=1 ;;
     -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
@@ -39,6 +42,9 @@ for e in $ENSEMBLES; do
 done
 source tools/table_rows.sh
 check_table_args native_table.sh
+DEFAULT_TEACHER_EPOCHS=$( ((SMOKE)) && echo 1 || echo 10 )
+TEACHER_EPOCHS=${TEACHER_EPOCHS:-$DEFAULT_TEACHER_EPOCHS}
+[[ $TEACHER_EPOCHS =~ ^[1-9][0-9]*$ ]] || { echo "native_table.sh: --teacher_epochs: '$TEACHER_EPOCHS' is not a positive integer" >&2; exit 2; }
 if ((SETUP)); then tools/setup-deps.sh; tools/build.sh; fi
 MONDI=build/mondi
 PY=/usr/bin/python3
@@ -46,13 +52,18 @@ PY=/usr/bin/python3
 # Scale. 240 training triplets at batch 4 are 60 steps an epoch; the crop keeps the renders' pixel scale.
 H=480; W=640; CROP_H=224; CROP_W=288; BATCH=4; N_TRAIN=240; N_VAL=16; N_TEST=40
 POINTS=1500; TPOINTS=500   # the student sees 1500 points; every teacher the nested 500-point subset
-if ((SMOKE)); then H=128; W=192; CROP_H=64; CROP_W=96; N_TRAIN=8; N_VAL=2; N_TEST=2; POINTS=120; TPOINTS=60; EPOCHS=1; fi
+if ((SMOKE)); then
+  H=128; W=192; CROP_H=64; CROP_W=96; N_TRAIN=8; N_VAL=2; N_TEST=2; POINTS=120; TPOINTS=60; EPOCHS=1
+fi
 STEPS=$((EPOCHS * N_TRAIN / BATCH))
 # The reference VOID schedule (5e-4 to epoch 15, 2e-4 to 20, 5e-5 to 50; selection from epoch 10), scaled
-# from 50 epochs to $EPOCHS.
-scale() { local e=$(( ($1 * EPOCHS + 25) / 50 )); ((e < 1)) && e=1; echo $e; }
+# from 50 epochs to $2 (default $EPOCHS).
+scale() { local e=$(( ($1 * ${2:-$EPOCHS} + 25) / 50 )); ((e < 1)) && e=1; echo $e; }
 LR_SCHEDULE="$(scale 15) $(scale 20) $EPOCHS"; WARMUP_EPOCH=$(( $(scale 10) + 1 ))
+# A learned teacher's name, which says its epochs when they are not the default ones.
+tname() { ((TEACHER_EPOCHS == DEFAULT_TEACHER_EPOCHS)) && echo "$1" || echo "$1-e$TEACHER_EPOCHS"; }
 CONFIG="$( ((SMOKE)) && echo smoke || echo native)-${H}x${W}-crop${CROP_H}x${CROP_W}-b${BATCH}-n${N_TRAIN}-e${EPOCHS}-p${POINTS}-t${TPOINTS}"
+((TEACHER_EPOCHS == DEFAULT_TEACHER_EPOCHS)) || CONFIG+="-te${TEACHER_EPOCHS}"
 DATA=$OUT/data
 mkdir -p "$OUT" "$RESULTS"
 synth() {  # folder, seed, height, width, extra flags...
@@ -84,9 +95,13 @@ train_lists() {  # the training inputs of domain folder $1 at $2 points
 VAL=(--val_image_path ${VA}_image_$POINTS.txt --val_sparse_depth_path ${VA}_sparse_depth_$POINTS.txt
   --val_intrinsics_path ${VA}_intrinsics_$POINTS.txt --val_ground_truth_path ${VA}_ground_truth_$POINTS.txt)
 # Every run: the reference's pool sizes and optimiser schedule, given poses, validation every epoch.
-COMMON=(--n_height $CROP_H --n_width $CROP_W --n_batch $BATCH --learning_rates_depth 5e-4 2e-4 5e-5
-  --learning_schedule_depth $LR_SCHEDULE --use_given_pose --max_steps $STEPS
-  --n_checkpoint $((N_TRAIN / BATCH)) --n_summary $STEPS --quiet)
+common() {  # the flags of a run of $1 epochs
+  local steps=$(($1 * N_TRAIN / BATCH))
+  echo --n_height $CROP_H --n_width $CROP_W --n_batch $BATCH --learning_rates_depth 5e-4 2e-4 5e-5 \
+    --learning_schedule_depth $(scale 15 $1) $(scale 20 $1) $1 --use_given_pose --max_steps $steps \
+    --n_checkpoint $((N_TRAIN / BATCH)) --n_summary $steps --quiet
+}
+COMMON=($(common $EPOCHS))
 # KBNet's unsupervised recipe, for the learned unsupervised teacher and the "none" row (with the MonDi
 # scripts' w_sparse_depth = w_smoothness = 0 the photometric loss alone runs to the far depth bound).
 UNSUP=(--w_structure 0.95 --w_sparse_depth 0.6 --w_smoothness 0.04)
@@ -95,9 +110,9 @@ SUPERVISED=(--ensemble_method single --ensemble_teacher 0 --w_color 0 --w_struct
   --w_smoothness 0)
 
 learned_teacher() {  # name, then the training flags
-  local name=$1; shift
+  local name; name=$(tname "$1"); shift
   local dir=$OUT/teachers/$name
-  [[ -f $dir/last.mondi ]] || $MONDI train "${COMMON[@]}" "${VAL[@]}" --seed 1 "$@" --checkpoint_path "$dir"
+  [[ -f $dir/last.mondi ]] || $MONDI train $(common $TEACHER_EPOCHS) "${VAL[@]}" --seed 1 "$@" --checkpoint_path "$dir"
   for split in "$TR" "$TE"; do
     $MONDI teachers --checkpoint "$dir/last.mondi" --checkpoint_name "$name" --image_path ${split}_image_$TPOINTS.txt \
       --sparse_depth_path ${split}_sparse_depth_$TPOINTS.txt --intrinsics_path ${split}_intrinsics_$TPOINTS.txt \
@@ -124,9 +139,9 @@ if needs_teachers supervised; then
 fi
 members() {
   case $1 in
-    unsupervised) echo "${CLASSICAL[*]} kbnet_unsup" ;;
-    supervised) echo "sup_sparse sup_noisy sup_lowres" ;;
-    heterogeneous) echo "${CLASSICAL[*]} kbnet_unsup sup_sparse sup_noisy sup_lowres" ;;
+    unsupervised) echo "${CLASSICAL[*]} $(tname kbnet_unsup)" ;;
+    supervised) echo "$(tname sup_sparse) $(tname sup_noisy) $(tname sup_lowres)" ;;
+    heterogeneous) echo "${CLASSICAL[*]} $(tname kbnet_unsup) $(tname sup_sparse) $(tname sup_noisy) $(tname sup_lowres)" ;;
   esac
 }
 STUDENT=($(train_lists "$DATA/target" $POINTS) "${COMMON[@]}" "${VAL[@]}" --epoch_pose_for_ensemble $WARMUP_EPOCH)
