@@ -95,17 +95,19 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
     Tensor masked;
     if (act.active()) {
       const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
-      masked = dispatch(gy_out.dtype(), [&](auto t) {
+      // The output's gradient is dropped once this record has run (engine/autograd.cpp), so when nothing
+      // else shares its storage it is masked in place rather than into a new full-size tensor.
+      masked = gy_out.sole_owner() ? gy_out : Tensor::empty(gy_out.shape(), gy_out.dtype());
+      dispatch(gy_out.dtype(), [&](auto t) {
         using T = decltype(t);
-        Tensor m = Tensor::empty(gy_out.shape(), gy_out.dtype());
         const T* py = y.data<T>();
         const T* pg = gy_out.data<T>();
-        T* pm = m.data<T>();
-        const int64_t n = m.numel();
+        T* pm = masked.data<T>();
+        const int64_t n = masked.numel();
         const T d_neg = T(neg);
 #pragma omp parallel for schedule(static)
         for (int64_t i = 0; i < n; ++i) pm[i] = py[i] > T(0) ? pg[i] : pg[i] * d_neg;
-        return m;
+        return 0;
       });
     }
     const Tensor& gy = act.active() ? masked : gy_out;

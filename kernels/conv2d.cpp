@@ -515,10 +515,20 @@ void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, 
     }
   }
   if (pl.transposed) {
+    // dw[m][gi·cog + co] += part[co][m] in blocks of kBm × kBc, so the lines (and pages) of part a block
+    // reads are few and each is used whole; row by row, every m would touch cog pages of part.
+    constexpr int kBm = 64, kBc = 16;
+    const int nbm = (pl.Mw + kBm - 1) / kBm;
 #pragma omp parallel for schedule(static) if (par)
-    for (int m = 0; m < pl.Mw; ++m) {
-      float* d = dw + long(m) * g.Cout + gi * pl.cog;
-      for (int co = 0; co < pl.cog; ++co) d[co] += part[long(co) * pl.Mw + m];
+    for (int bm = 0; bm < nbm; ++bm) {
+      const int m0 = bm * kBm, m1 = std::min(pl.Mw, m0 + kBm);
+      for (int c0 = 0; c0 < pl.cog; c0 += kBc) {
+        const int c1 = std::min(pl.cog, c0 + kBc);
+        for (int m = m0; m < m1; ++m) {
+          float* d = dw + long(m) * g.Cout + gi * pl.cog;
+          for (int co = c0; co < c1; ++co) d[co] += part[long(co) * pl.Mw + m];
+        }
+      }
     }
   }
 }

@@ -74,6 +74,9 @@ inline constexpr ConvCase kConvCases[] = {
     {"", 1, 9, 10, 16, 40, 3, 3, 2, 1, 1, kKernelTest},
     {"", 1, 6, 9, 24, 20, 5, 5, 1, 2, 1, kKernelTest},
     {"", 2, 5, 6, 48, 96, 3, 3, 2, 1, 1, kKernelTest},
+    // ... with 12 output channels (dy in tiles of 8 and 4 rows), kernel rows of 192 and of 36 floats
+    {"", 2, 9, 11, 64, 12, 3, 3, 1, 1, 1, kKernelTest},
+    {"", 1, 6, 40, 12, 12, 3, 3, 1, 1, 1, kKernelTest},
     // float64 gradient checks of the conv2d op against central differences
     {"", 1, 7, 9, 3, 5, 3, 3, 1, 1, 1, kGradCheck},
     {"", 2, 7, 9, 3, 4, 3, 3, 2, 1, 1, kGradCheck},
@@ -101,6 +104,9 @@ inline constexpr ConvCase kConvCases[] = {
     {"dw3x3_384-384_s2_56x72", 8, 56, 72, 384, 384, 3, 3, 2, 1, 384, kBench},
     {"conv1x1_99-96_s2_224x288", 8, 224, 288, 99, 96, 1, 1, 2, 0, 1, kBench},
     {"conv1x1_64-64_s1_112x144", 8, 112, 144, 64, 64, 1, 1, 1, 0, 1, kBench},
+    // one sample of the student's deepest layers: its weight gradients are formed sample by sample
+    {"conv3x3_768-256_s1_28x36_n1", 1, 28, 36, 768, 256, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_384-128_s1_56x72_n1", 1, 56, 72, 384, 128, 3, 3, 1, 1, 1, kBench},
     // the full-resolution layers of one 480×640 student inference (batch 1): few channels, one sample
     {"conv3x3_3-48_s1_480x640_n1", 1, 480, 640, 3, 48, 3, 3, 1, 1, 1, kBench},
     {"conv3x3_48-48_s2_480x640_n1", 1, 480, 640, 48, 48, 3, 3, 2, 1, 1, kBench},
