@@ -8,7 +8,7 @@ its memory in, so it is left out by default). Every op's time is exclusive: a ke
 is not counted again in the op, so the rows add up to the step time. With --peak_gflops (the FMA peak of
 all the cores the run used, e.g. from bench_conv) the convolution rows also show their share of it.
 --by_op prints one row per op and phase, --by_shape one per op, phase and shape (a convolution's layer
-shape, "N×H×W Cin>Cout s<stride>"), so the slow layers of a class can be found.
+shape, "NxHxW Cin>Cout s<stride>", e.g. "1x448x576 64>12 s1"), so the slow layers of a class can be found.
 bench/time_train_step.sh --profile runs a training step and prints this table.
 """
 import argparse

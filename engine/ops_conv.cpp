@@ -48,8 +48,9 @@ const char* profile_name(const kernels::ConvGeom& g, ConvPass pass) {
   return names[cls][pass];
 }
 
-// The shape that splits a class's profile by layer: "N×H×W Cin>Cout s<stride>", then the kernel size
-// unless it is the class's own, and the groups if there are several (null while profiling is off).
+// The shape that splits a class's profile by layer: "NxHxW Cin>Cout s<stride>" (e.g. "1x448x576 64>12 s1"),
+// then the kernel size unless it is the class's own, and the groups if there are several (null while
+// profiling is off).
 const char* profile_detail(const kernels::ConvGeom& g) {
   if (!op_profiling()) return nullptr;
   std::string d = std::to_string(g.N) + "x" + std::to_string(g.H) + "x" + std::to_string(g.W) + " " +

@@ -59,7 +59,7 @@ STEPS=$((EPOCHS * N_TRAIN / BATCH))
 # The reference VOID schedule (5e-4 to epoch 15, 2e-4 to 20, 5e-5 to 50; selection from epoch 10), scaled
 # from 50 epochs to $2 (default $EPOCHS).
 scale() { local e=$(( ($1 * ${2:-$EPOCHS} + 25) / 50 )); ((e < 1)) && e=1; echo $e; }
-LR_SCHEDULE="$(scale 15) $(scale 20) $EPOCHS"; WARMUP_EPOCH=$(( $(scale 10) + 1 ))
+WARMUP_EPOCH=$(( $(scale 10) + 1 ))
 # A learned teacher's name, which says its epochs when they are not the default ones.
 tname() { ((TEACHER_EPOCHS == DEFAULT_TEACHER_EPOCHS)) && echo "$1" || echo "$1-e$TEACHER_EPOCHS"; }
 CONFIG="$( ((SMOKE)) && echo smoke || echo native)-${H}x${W}-crop${CROP_H}x${CROP_W}-b${BATCH}-n${N_TRAIN}-e${EPOCHS}-p${POINTS}-t${TPOINTS}"
