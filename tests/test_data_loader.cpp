@@ -136,6 +136,69 @@ TEST_CASE("batches: shapes, last partial batch kept, /255 images, deterministic 
   std::filesystem::remove_all(setup.set.dir);
 }
 
+TEST_CASE("a loader thread that goes on into the next epoch gives the same batches, and restarts when guessed wrong") {
+  const LoaderSetup setup("loader_next_epoch");
+  LoaderConfig lc = setup.lc;
+  lc.background = false;
+  const BatchLoader fg(setup.ds, &setup.aug, lc);
+  const auto p_of = [](int epoch) { return epoch == 2 ? 0.25 : 1.0; };
+  const auto expect = [&](const std::vector<Batch>& got, int epoch, double p, int64_t first = 0) {
+    REQUIRE(got.size() == std::size_t(fg.batches_per_epoch() - first));
+    for (std::size_t k = 0; k < got.size(); ++k) CHECK(same_batch(got[k], fg.make_batch(epoch, first + int64_t(k), p)));
+  };
+  lc.background = true;
+  lc.prefetch = 1;
+  lc.p_aug_for_epoch = p_of;
+  BatchLoader bg(setup.ds, &setup.aug, lc);
+  // Epochs read to their end, in order, at the schedule's probabilities: one thread for all three.
+  expect(run_epoch(bg, 1, p_of(1)), 1, p_of(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));  // the thread has made epoch 2's first batch
+  expect(run_epoch(bg, 2, p_of(2)), 2, p_of(2));
+  expect(run_epoch(bg, 3, p_of(3)), 3, p_of(3));
+  CHECK(bg.threads_started() == 1);
+  // Anything else restarts: another probability, a skipped epoch, a resume inside an epoch, an epoch
+  // left before its end.
+  expect(run_epoch(bg, 4, 0.5), 4, 0.5);
+  CHECK(bg.threads_started() == 2);
+  expect(run_epoch(bg, 6, p_of(6)), 6, p_of(6));
+  CHECK(bg.threads_started() == 3);
+  expect(run_epoch(bg, 7, p_of(7), 1), 7, p_of(7), 1);
+  CHECK(bg.threads_started() == 4);
+  bg.start_epoch(8, p_of(8));
+  Batch b;
+  REQUIRE(bg.next(b));
+  expect(run_epoch(bg, 9, p_of(9)), 9, p_of(9));
+  CHECK(bg.threads_started() == 5);
+  std::filesystem::remove_all(setup.set.dir);
+}
+
+TEST_CASE("an error in the epoch the loader thread went on to is raised in that epoch, not before") {
+  TinySet s = make_tiny_set("loader_err_next", 6, 6, 7, 0, false);
+  DatasetConfig dc = tiny_config(s, false);
+  dc.check_files_exist = false;
+  Dataset ds(dc);
+  std::filesystem::remove(s.dir / "cam0/3_sparse.png");  // sample 3: batch 1 of every epoch
+  LoaderConfig lc;
+  lc.batch_size = 2;
+  lc.shuffle = false;
+  lc.p_aug_for_epoch = [](int) { return 1.0; };
+  BatchLoader loader(ds, nullptr, lc);
+  loader.start_epoch(1, 1.0, 2);  // epoch 1 from its last batch, which loads
+  Batch b;
+  REQUIRE(loader.next(b));
+  CHECK(b.indices == std::vector<int64_t>{4, 5});
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // epoch 2's batch 1 has failed by now
+  CHECK_FALSE(loader.next(b));
+  loader.start_epoch(2);
+  REQUIRE(loader.next(b));
+  CHECK(b.epoch == 2);
+  CHECK(b.indices == std::vector<int64_t>{0, 1});
+  const std::string e = error_of([&] { loader.next(b); });
+  CHECK(e.find("3_sparse.png: file not found") != std::string::npos);
+  CHECK(loader.threads_started() == 1);
+  std::filesystem::remove_all(s.dir);
+}
+
 TEST_CASE("a rank's loader holds its slice of each batch, and one_sample cuts a batch into samples") {
   const LoaderSetup setup("loader_ranks");
   const Dataset& ds = setup.ds;

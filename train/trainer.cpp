@@ -437,6 +437,10 @@ std::optional<ValidationResult> Trainer::run() {
   lc.batch_size = cfg_.n_batch;
   lc.seed = cfg_.seed;
   lc.background = cfg_.background_loader;
+  lc.p_aug_for_epoch = [this](int epoch) { return cfg_.aug_prob.at_epoch(epoch); };
+  // One batch ahead: a batch loads in a fraction of a step, and each one queued holds memory (about
+  // 150 MB at batch 8 and 448x576 with 7 teachers).
+  lc.prefetch = 1;
   const ProcessGroup& pg = ProcessGroup::world();
   lc.rank = pg.rank();
   lc.n_ranks = pg.size();

@@ -181,29 +181,36 @@ void BatchLoader::stop() {
   done_ = false;
 }
 
-void BatchLoader::produce(int epoch, double p_aug, int64_t first, int64_t last) {
-  for (int64_t b = first; b < last; ++b) {
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [&] { return stop_ || int(queue_.size()) < cfg_.prefetch; });
-      if (stop_) return;
-    }
-    std::exception_ptr error;
-    try {
-      Batch batch = make_batch(order_, epoch, b, p_aug);
-      std::lock_guard<std::mutex> lock(mu_);
-      queue_.push_back(std::move(batch));
-    } catch (...) {
-      error = std::current_exception();
-    }
-    if (error) {  // published after the handler has released its own reference to the exception
-      std::lock_guard<std::mutex> lock(mu_);
-      error_ = std::move(error);
-      done_ = true;
+void BatchLoader::produce(int epoch, double p_aug, int64_t first) {
+  const int64_t n = batches_per_epoch();
+  for (int e = epoch;; ++e) {
+    const std::vector<int64_t> order = e == epoch ? order_ : epoch_order(cfg_.seed, e, ds_.size(), cfg_.shuffle);
+    const double p = e == epoch ? p_aug : cfg_.p_aug_for_epoch(e);
+    for (int64_t b = e == epoch ? first : 0; b < n; ++b) {
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        cv_.wait(lock, [&] { return stop_ || int(queue_.size()) < cfg_.prefetch; });
+        if (stop_) return;
+      }
+      std::exception_ptr error;
+      try {
+        Batch batch = make_batch(order, e, b, p);
+        std::lock_guard<std::mutex> lock(mu_);
+        queue_.push_back(std::move(batch));
+      } catch (...) {
+        error = std::current_exception();
+      }
+      if (error) {  // published after the handler has released its own reference to the exception
+        std::lock_guard<std::mutex> lock(mu_);
+        error_ = std::move(error);
+        error_epoch_ = e;
+        done_ = true;
+        cv_.notify_all();
+        return;
+      }
       cv_.notify_all();
-      return;
     }
-    cv_.notify_all();
+    if (!cfg_.p_aug_for_epoch) break;
   }
   std::lock_guard<std::mutex> lock(mu_);
   done_ = true;
@@ -211,15 +218,22 @@ void BatchLoader::produce(int epoch, double p_aug, int64_t first, int64_t last) 
 }
 
 void BatchLoader::start_epoch(int epoch, double p_aug, int64_t first_batch) {
-  stop();
   if (first_batch < 0 || first_batch > batches_per_epoch())
     throw std::out_of_range("batch loader: first batch " + std::to_string(first_batch) + " out of range");
+  // The running thread has already gone on to this epoch at this probability: keep what it made.
+  const bool went_on = worker_.joinable() && cfg_.p_aug_for_epoch && epoch == epoch_ + 1 && first_batch == 0 &&
+                       next_batch_ == batches_per_epoch() && p_aug == cfg_.p_aug_for_epoch(epoch);
+  if (!went_on) stop();
   started_ = true;
   epoch_ = epoch;
   p_aug_ = p_aug;
   next_batch_ = first_batch;
+  if (went_on) return;
   order_ = epoch_order(cfg_.seed, epoch, ds_.size(), cfg_.shuffle);
-  if (cfg_.background) worker_ = std::thread(&BatchLoader::produce, this, epoch, p_aug, first_batch, batches_per_epoch());
+  if (cfg_.background) {
+    worker_ = std::thread(&BatchLoader::produce, this, epoch, p_aug, first_batch);
+    ++threads_started_;
+  }
 }
 
 bool BatchLoader::next(Batch& out) {
@@ -232,6 +246,7 @@ bool BatchLoader::next(Batch& out) {
   std::unique_lock<std::mutex> lock(mu_);
   cv_.wait(lock, [&] { return !queue_.empty() || done_; });
   if (!queue_.empty()) {
+    if (queue_.front().epoch != epoch_) return false;  // this epoch is read; the thread went on to the next
     out = std::move(queue_.front());
     queue_.pop_front();
     ++next_batch_;
@@ -239,7 +254,7 @@ bool BatchLoader::next(Batch& out) {
     cv_.notify_all();
     return true;
   }
-  if (error_) {
+  if (error_ && error_epoch_ == epoch_) {
     std::exception_ptr e = error_;
     error_ = nullptr;
     std::rethrow_exception(e);

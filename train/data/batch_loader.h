@@ -3,13 +3,16 @@
 // permutation, a pure function of (seed, epoch); the last partial batch is kept (docs/reference-behaviour.md §Schedule).
 // Each sample is loaded (camera chosen by the augmenter's swap draw), augmented (keyed by epoch and
 // sample index) and collated. A background thread can prepare the next batches while the caller
-// computes; a bounded queue holds at most `prefetch` finished batches. Because every batch is a pure
-// function of (seed, epoch, batch index), the output is identical with or without the thread and
-// regardless of timing. An error in the loader thread is rethrown by next().
+// computes; a bounded queue holds at most `prefetch` finished batches. Given the augmentation schedule
+// (`p_aug_for_epoch`), the thread goes on into the following epoch, so an epoch's first batches are
+// ready when it starts. Because every batch is a pure function of (seed, epoch, batch index, gate
+// probability), the output is identical with or without the thread and regardless of timing. An error
+// in the loader thread is rethrown by next() of the epoch it belongs to.
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -54,6 +57,10 @@ struct LoaderConfig {
   uint64_t seed = 0;
   bool background = true;  // decode + augment in a loader thread
   int prefetch = 2;        // finished batches the queue may hold
+  // With a background thread: the gate probability of every epoch. When set, the thread makes the next
+  // epoch's batches once the current one is made, and start_epoch(e + 1, p_aug_for_epoch(e + 1)) after
+  // epoch e was read to its end keeps them. Called on the loader thread, so it must be a pure function.
+  std::function<double(int epoch)> p_aug_for_epoch;
   // Data parallelism: load only rank_slice(batch, n_ranks, rank) of each batch (engine/sample_tree.h).
   int rank = 0, n_ranks = 1;
 };
@@ -68,17 +75,20 @@ class BatchLoader {
 
   int64_t batches_per_epoch() const;
   // Begins `epoch` (any integer; the reference counts from 1) at batch `first_batch` (for resuming),
-  // with augmentation gate probability p_aug. Stops any epoch still in flight.
+  // with augmentation gate probability p_aug. Stops any epoch still in flight, unless it is the epoch the
+  // thread already went on to (see p_aug_for_epoch).
   void start_epoch(int epoch, double p_aug = 1.0, int64_t first_batch = 0);
   // The next batch of the current epoch; false when the epoch is exhausted. Rethrows loader errors.
   bool next(Batch& out);
   // Batch b of `epoch`, computed synchronously on the calling thread.
   Batch make_batch(int epoch, int64_t b, double p_aug) const;
+  // Loader threads started so far: one per start_epoch, less the epochs the running thread went on to.
+  int64_t threads_started() const { return threads_started_; }
 
  private:
   Batch make_batch(const std::vector<int64_t>& order, int epoch, int64_t b, double p_aug) const;
   void stop();
-  void produce(int epoch, double p_aug, int64_t first, int64_t last);
+  void produce(int epoch, double p_aug, int64_t first);
   const Dataset& ds_;
   std::optional<Augmenter> aug_;
   LoaderConfig cfg_;
@@ -94,7 +104,9 @@ class BatchLoader {
   std::condition_variable cv_;
   std::deque<Batch> queue_;
   std::exception_ptr error_;
+  int error_epoch_ = 0;
   bool stop_ = false, done_ = false;
+  int64_t threads_started_ = 0;
 };
 
 }  // namespace mondi::data
