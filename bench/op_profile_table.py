@@ -8,7 +8,8 @@ its memory in, so it is left out by default). Every op's time is exclusive: a ke
 is not counted again in the op, so the rows add up to the step time. With --peak_gflops (the FMA peak of
 all the cores the run used, e.g. from bench_conv) the convolution rows also show their share of it.
 --by_op prints one row per op and phase, --by_shape one per op, phase and shape (a convolution's layer
-shape, "NxHxW Cin>Cout s<stride>", e.g. "1x448x576 64>12 s1"), so the slow layers of a class can be found.
+shape, "NxHxW Cin>Cout s<stride>", e.g. "1x448x576 64>12 s1", or "Nxhxw Cin>Cout up2" for a conv of a 2x
+upsampling, given by its input), so the slow layers of a class can be found.
 bench/time_train_step.sh --profile runs a training step and prints this table.
 """
 import argparse
@@ -22,6 +23,9 @@ CLASSES = [
     ("3x3 conv forward", r"^conv3x3\.forward/"),
     ("3x3 conv backward-data", r"^conv3x3\.backward_data/"),
     ("3x3 conv backward-weights", r"^conv3x3\.backward_weights/"),
+    ("3x3 conv of a 2x upsampling, forward", r"^conv3x3_up2\.forward/"),
+    ("3x3 conv of a 2x upsampling, backward-data", r"^conv3x3_up2\.backward_data/"),
+    ("3x3 conv of a 2x upsampling, backward-weights", r"^conv3x3_up2\.backward_weights/"),
     ("1x1 conv forward", r"^conv1x1\.forward/"),
     ("1x1 conv backward-data", r"^conv1x1\.backward_data/"),
     ("1x1 conv backward-weights", r"^conv1x1\.backward_weights/"),

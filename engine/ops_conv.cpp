@@ -9,6 +9,7 @@
 #include "engine/op_profile.h"
 #include "engine/sample_scope.h"
 #include "kernels/conv2d.h"
+#include "kernels/conv2d_upsampled.h"
 
 namespace mondi {
 
@@ -60,6 +61,49 @@ const char* profile_detail(const kernels::ConvGeom& g) {
   if (g.groups > 1) d += " g" + std::to_string(g.groups);
   return profile_intern(d);
 }
+
+// g = dy ⊙ φ'(y), φ' read from the sign of y (slope ≥ 0). The output's gradient is dropped once its
+// record has run (engine/autograd.cpp), so when nothing else shares its storage it is masked in place
+// rather than into a new full-size tensor.
+Tensor activation_masked(const Tensor& gy_out, const Tensor& y, const ConvActivation& act) {
+  if (!act.active()) return gy_out;
+  const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
+  Tensor masked = gy_out.sole_owner() ? gy_out : Tensor::empty(gy_out.shape(), gy_out.dtype());
+  dispatch(gy_out.dtype(), [&](auto t) {
+    using T = decltype(t);
+    const T* py = y.data<T>();
+    const T* pg = gy_out.data<T>();
+    T* pm = masked.data<T>();
+    const int64_t n = masked.numel();
+    const T d_neg = T(neg);
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < n; ++i) pm[i] = py[i] > T(0) ? pg[i] : pg[i] * d_neg;
+    return 0;
+  });
+  return masked;
+}
+
+void check_activation(const ConvActivation& act, const char* op) {
+  if (act.kind == ConvActivation::Kind::Leaky && !(act.slope >= 0))
+    throw std::invalid_argument(std::string(op) + ": fused leaky ReLU needs a slope >= 0");
+}
+
+const char* op_name(bool upsampled, const ConvActivation& act) {
+  static const char* const names[2][3] = {{"conv2d", "conv2d_relu", "conv2d_leaky_relu"},
+                                          {"conv2d_upsampled", "conv2d_upsampled_relu", "conv2d_upsampled_leaky_relu"}};
+  const int col = act.kind == ConvActivation::Kind::None ? 0 : act.kind == ConvActivation::Kind::ReLU ? 1 : 2;
+  return names[upsampled][col];
+}
+
+// The sample scope a conv's weight gradient is formed in, if any; its input must hold the scope's samples.
+std::optional<SampleBatch> conv_sample_scope(int N, const char* op) {
+  const SampleBatch* b = current_sample_batch();
+  if (!b) return std::nullopt;
+  if (N != b->slice.size())
+    throw std::invalid_argument(std::string(op) + ": input has " + std::to_string(N) + " samples, the sample scope " +
+                                std::to_string(b->slice.size()));
+  return *b;
+}
 }  // namespace
 
 // y = φ(x ⋆ w);  g = dy ⊙ φ'(y);  dx += g ⋆ᵀ w;  dw += xᵀ ⋆ g  (kernels/conv2d.h). float64 runs the
@@ -70,8 +114,7 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   const char* detail = profile_detail(g);
   const ProfileScope prof(profile_name(g, kForward), ProfilePhase::Forward, 2 * g.macs(), detail);
   const ConvActivation act = args.act;
-  if (act.kind == ConvActivation::Kind::Leaky && !(act.slope >= 0))
-    throw std::invalid_argument("conv2d: fused leaky ReLU needs a slope >= 0");
+  check_activation(act, "conv2d");
   Tensor y = Tensor::empty({g.N, g.Ho(), g.Wo(), g.Cout}, x.dtype());
   run_kernel(x.dtype(), [&](auto t, auto fast) {
     using T = decltype(t);
@@ -82,36 +125,10 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
       kernels::apply_epilogue_ref(act, y.data<T>(), y.numel());
     }
   });
-  const char* name = act.kind == ConvActivation::Kind::None   ? "conv2d"
-                     : act.kind == ConvActivation::Kind::ReLU ? "conv2d_relu"
-                                                              : "conv2d_leaky_relu";
-  std::optional<SampleBatch> scope;
-  if (const SampleBatch* b = current_sample_batch()) {
-    if (g.N != b->slice.size())
-      throw std::invalid_argument("conv2d: input has " + std::to_string(g.N) + " samples, the sample scope " +
-                                  std::to_string(b->slice.size()));
-    scope = *b;
-  }
+  const char* name = op_name(false, act);
+  const std::optional<SampleBatch> scope = conv_sample_scope(g.N, "conv2d");
   Var out = record_op(name, y, {x, w}, [x, w, g, y, act, scope, detail](const Tensor& gy_out) {
-    Tensor masked;
-    if (act.active()) {
-      const double neg = act.kind == ConvActivation::Kind::Leaky ? act.slope : 0.0;
-      // The output's gradient is dropped once this record has run (engine/autograd.cpp), so when nothing
-      // else shares its storage it is masked in place rather than into a new full-size tensor.
-      masked = gy_out.sole_owner() ? gy_out : Tensor::empty(gy_out.shape(), gy_out.dtype());
-      dispatch(gy_out.dtype(), [&](auto t) {
-        using T = decltype(t);
-        const T* py = y.data<T>();
-        const T* pg = gy_out.data<T>();
-        T* pm = masked.data<T>();
-        const int64_t n = masked.numel();
-        const T d_neg = T(neg);
-#pragma omp parallel for schedule(static)
-        for (int64_t i = 0; i < n; ++i) pm[i] = py[i] > T(0) ? pg[i] : pg[i] * d_neg;
-        return 0;
-      });
-    }
-    const Tensor& gy = act.active() ? masked : gy_out;
+    const Tensor gy = activation_masked(gy_out, y, act);
     if (scope && w.requires_grad()) {
       const ProfileScope prof(profile_name(g, kBackwardWeights), ProfilePhase::Backward, 2 * g.macs(), detail);
       run_kernel(gy.dtype(), [&](auto t, auto fast) {
@@ -160,6 +177,106 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
     });
   });
   // The forward has read x; a concatenation or upsampling is remade when the backward reads it.
+  if (out.requires_grad()) x.drop_rebuildable();
+  return out;
+}
+
+// y = φ(up₂(x) ⋆ w) by output phases (kernels/conv2d_upsampled.h): phase p = 2a + b is the 2×2, pad-1
+// convolution of x with w_p, scattered to the outputs (2i + a, 2j + b). Backward: g = dy ⊙ φ'(y), gathered
+// per phase into g_p; dx += Σ_p g_p ⋆ᵀ w_p, and dw += Aᵀ(Σ_p xᵀ ⋆ g_p) with A the phase-weight map.
+// Inside a SampleScope the phase weight gradients are formed per sample and summed in the fixed tree.
+Var conv2d_upsampled(const Var& x, const Var& w, ConvActivation act) {
+  check_rank(x.value(), 4, "conv2d_upsampled input (NHWC)");
+  check_rank(w.value(), 4, "conv2d_upsampled weight (HWIO)");
+  if (x.dtype() != w.dtype()) throw std::invalid_argument("conv2d_upsampled: input and weight dtypes differ");
+  if (w.dim(0) != 3 || w.dim(1) != 3 || w.dim(2) != x.dim(3))
+    throw std::invalid_argument("conv2d_upsampled: weight " + shape_str(w.shape()) + " must be [3][3][" +
+                                std::to_string(x.dim(3)) + "][Cout] for input " + shape_str(x.shape()));
+  check_activation(act, "conv2d_upsampled");
+  kernels::ConvGeom g;  // one phase: a 2×2 convolution of x with padding 1, (h+1)×(w+1) outputs
+  g.N = int(x.dim(0)), g.H = int(x.dim(1)), g.W = int(x.dim(2)), g.Cin = int(x.dim(3)), g.Cout = int(w.dim(3));
+  g.KH = g.KW = 2, g.stride = 1, g.pad = 1;
+  if (g.N < 1 || g.H < 1 || g.W < 1 || g.Cin < 1 || g.Cout < 1)
+    throw std::invalid_argument("conv2d_upsampled: empty input " + shape_str(x.shape()) + " or weight " +
+                                shape_str(w.shape()));
+  const int N = g.N, h = g.H, wd = g.W, Cin = g.Cin, Cout = g.Cout;
+  const char* detail = op_profiling() ? profile_intern(std::to_string(N) + "x" + std::to_string(h) + "x" +
+                                                       std::to_string(wd) + " " + std::to_string(Cin) + ">" +
+                                                       std::to_string(Cout) + " up2")
+                                      : nullptr;
+  const double flops = 2 * 4 * g.macs();
+  const ProfileScope prof("conv3x3_up2.forward", ProfilePhase::Forward, flops, detail);
+  const DType dt = x.dtype();
+  Tensor wp = Tensor::empty({4, 2, 2, Cin, Cout}, dt), y = Tensor::empty({N, 2 * h, 2 * wd, Cout}, dt);
+  run_kernel(dt, [&](auto t, auto fast) {
+    using T = decltype(t);
+    Tensor yp = Tensor::empty({N, h + 1, wd + 1, Cout}, dt);
+    kernels::upsampled_phase_weights(Cin, Cout, w.value().data<T>(), wp.data<T>());
+    for (int p = 0; p < 4; ++p) {
+      const T* wpp = wp.data<T>() + p * g.w_size();
+      if constexpr (fast) {
+        kernels::conv2d_forward(g, x.value().data<T>(), wpp, yp.data<T>(), act);
+      } else {
+        kernels::conv2d_forward_ref(g, x.value().data<T>(), wpp, yp.data<T>());
+        kernels::apply_epilogue_ref(act, yp.data<T>(), yp.numel());
+      }
+      kernels::upsampled_phase_scatter(N, h, wd, Cout, p / 2, p % 2, yp.data<T>(), y.data<T>());
+    }
+  });
+  const std::optional<SampleBatch> scope = conv_sample_scope(N, "conv2d_upsampled");
+  Var out = record_op(op_name(true, act), y, {x, w}, [x, w, g, wp, y, act, scope, detail, flops](const Tensor& gy_out) {
+    const Tensor gy = activation_masked(gy_out, y, act);
+    const int N = g.N, h = g.H, wd = g.W, Cout = g.Cout;
+    const int64_t len = 4 * g.w_size();  // the four phases' weight gradients
+    const int64_t one_x = g.x_size() / N, one_y = g.y_size() / N;
+    run_kernel(gy.dtype(), [&](auto t, auto fast) {
+      using T = decltype(t);
+      const T *px = x.value().data<T>(), *pwp = wp.data<T>();
+      Tensor gp_t = Tensor::empty({N, h + 1, wd + 1, Cout}, gy.dtype());
+      T* gp = gp_t.data<T>();
+      // Phase weight gradients: [N][4][2][2][Cin][Cout] per sample inside a sample scope, else [4][2][2][Cin][Cout].
+      Tensor dwp_t;
+      if (w.requires_grad()) dwp_t = Tensor::zeros({scope ? N : 1, len}, gy.dtype());
+      // A first gradient for x is written by phase 0, not added to zeros (as in conv2d).
+      bool fresh = false;
+      T* dx = nullptr;
+      if (x.requires_grad()) {
+        if constexpr (fast) dx = x.grad_for_write(fresh).template data<T>();
+        else dx = x.grad().template data<T>();
+      }
+      for (int p = 0; p < 4; ++p) {
+        kernels::upsampled_phase_gather(N, h, wd, Cout, p / 2, p % 2, gy.data<T>(), gp);
+        if (dwp_t.defined()) {
+          const ProfileScope prof("conv3x3_up2.backward_weights", ProfilePhase::Backward, flops / 4, detail);
+          T* dwp = dwp_t.data<T>() + p * g.w_size();
+          kernels::ConvGeom one = g;
+          if (scope) one.N = 1;
+          for (int k = 0; k < (scope ? N : 1); ++k) {
+            const T* xk = px + k * one_x;
+            const T* gk = gp + k * one_y;
+            if constexpr (fast) kernels::conv2d_backward_weights(one, xk, gk, dwp + k * len);
+            else kernels::conv2d_backward_weights_ref(one, xk, gk, dwp + k * len);
+          }
+        }
+        if (dx) {
+          const ProfileScope prof("conv3x3_up2.backward_data", ProfilePhase::Backward, flops / 4, detail);
+          if constexpr (fast) kernels::conv2d_backward_data(g, gp, pwp + p * g.w_size(), dx, p > 0 || !fresh);
+          else kernels::conv2d_backward_data_ref(g, gp, pwp + p * g.w_size(), dx);
+        }
+      }
+      if (dwp_t.defined()) {
+        const ProfileScope prof("conv3x3_up2.backward_weights", ProfilePhase::Backward, 0, detail);
+        Tensor total_t;
+        const T* total = dwp_t.data<T>();
+        if (scope) {
+          total_t = Tensor::empty({len}, gy.dtype());
+          sum_over_samples(*scope, dwp_t.data<T>(), len, total_t.data<T>());
+          total = total_t.data<T>();
+        }
+        kernels::upsampled_phase_weights_adjoint(g.Cin, Cout, total, w.grad().data<T>());
+      }
+    });
+  });
   if (out.requires_grad()) x.drop_rebuildable();
   return out;
 }

@@ -20,6 +20,12 @@ struct Conv2dArgs {
 // pre-activation tensor is never stored.
 Var conv2d(const Var& x, const Var& w, Conv2dArgs args = {});
 
+// y = φ(up₂(x) ⋆ w): the 3×3, stride-1, pad-1 conv w [3][3][Cin][Cout] of x [N][h][w][Cin] upsampled 2× by
+// nearest neighbour, y [N][2h][2w][Cout]. The same function as conv2d(resize_nearest(x, 2h, 2w), w,
+// {1, 1, 1, act}) (up to rounding: the taps that read one pixel of x are summed first), in 4/9 of the
+// multiply-adds and without the upsampled map (kernels/conv2d_upsampled.h).
+Var conv2d_upsampled(const Var& x, const Var& w, ConvActivation act = {});
+
 // Depthwise-separable conv as docs/reference-behaviour.md §Network defines it: depthwise k×k with `stride`
 // (w_dw [KH][KW][1][C]), then pointwise 1×1 (w_pw [1][1][C][Cout]); no activation in between,
 // `act` after the pointwise conv.

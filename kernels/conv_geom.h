@@ -26,17 +26,8 @@ struct ConvGeom {
   // Multiply-adds of one forward pass.
   double macs() const { return double(N) * Ho() * Wo() * Cout * KH * KW * cin_g(); }
 
-  void validate() const {
-    if (N < 1 || H < 1 || W < 1 || Cin < 1 || Cout < 1 || KH < 1 || KW < 1 || stride < 1 || pad < 0 ||
-        groups < 1 || Cin % groups || Cout % groups || Ho() < 1 || Wo() < 1)
-      throw std::invalid_argument("ConvGeom: invalid convolution " + str());
-  }
-  std::string str() const {
-    return "N" + std::to_string(N) + " " + std::to_string(H) + "x" + std::to_string(W) + " " +
-           std::to_string(Cin) + "->" + std::to_string(Cout) + " k" + std::to_string(KH) + "x" +
-           std::to_string(KW) + " s" + std::to_string(stride) + " p" + std::to_string(pad) + " g" +
-           std::to_string(groups);
-  }
+  void validate() const;     // throws std::invalid_argument naming the geometry
+  std::string str() const;  // e.g. "N1 448x576 64->12 k3x3 s1 p1 g1"
 };
 
 }  // namespace mondi::kernels

@@ -32,7 +32,7 @@ Var KBDecoder::forward(const Var& latent, const std::vector<Var>& skips, int64_t
   for (int j = 4; j >= 0; --j) {
     const Block& blk = blocks_[4 - j];
     const int64_t h = j > 0 ? skips[j - 1].dim(1) : H, w = j > 0 ? skips[j - 1].dim(2) : W;
-    Var u = blk.up(resize_nearest(x, h, w), act_, slope_);
+    Var u = blk.up.upsampled(x, h, w, act_, slope_);
     x = blk.fuse(j > 0 ? concat({u, skips[j - 1]}, -1) : u, act_, slope_);
   }
   return output_(x);

@@ -45,6 +45,12 @@ Var Conv::operator()(const Var& x, Activation a, double slope) const {
   return conv2d(x, w, Conv2dArgs{stride, k / 2, 1, act});
 }
 
+Var Conv::upsampled(const Var& x, int64_t h, int64_t w, Activation a, double slope) const {
+  if (!separable() && k == 3 && stride == 1 && h == 2 * x.dim(1) && w == 2 * x.dim(2))
+    return conv2d_upsampled(x, this->w, conv_activation(a, slope));
+  return (*this)(resize_nearest(x, h, w), a, slope);
+}
+
 Conv make_conv(ParamBuilder& b, const std::string& prefix, int k, int cin, int cout, int stride) {
   Conv c;
   c.k = k;

@@ -51,6 +51,9 @@ struct Conv {
   bool separable() const { return w_pw.defined(); }
   Var operator()(const Var& x) const;                                 // conv(x)
   Var operator()(const Var& x, Activation a, double slope) const;    // act(conv(x)), fused
+  // act(conv(resize_nearest(x, h, w))): for a dense 3×3 stride-1 conv and an exact 2× size, one op that
+  // never forms the upsampled map (engine/ops_conv.h: conv2d_upsampled); otherwise the two ops.
+  Var upsampled(const Var& x, int64_t h, int64_t w, Activation a, double slope) const;
 };
 
 // Dense conv "<prefix>.conv.weight" (reference Conv2d wrapper).

@@ -1,6 +1,10 @@
 // Gradient checks in double precision (central differences, random projection) for every engine op.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <tuple>
+
 #include "tests/cases/conv_cases.h"
 #include "engine/gradcheck.h"
 #include "engine/ops.h"
@@ -106,6 +110,73 @@ TEST_CASE("gradcheck: convolutions (strided, padded, grouped, depthwise, odd siz
     expect_ok(gradcheck([act](auto& v) { return depthwise_separable_conv2d(v[0], v[1], v[2], 1, act); }, {x, wd, wp}),
               "depthwise separable + act");
   }
+}
+
+TEST_CASE("conv2d_upsampled: gradient check, and the same function as conv2d of resize_nearest") {
+  struct Case {
+    int N, h, w, Cin, Cout;
+  };
+  const ConvActivation acts[3] = {ConvActivation{}, ConvActivation::leaky(0.2), ConvActivation::relu()};
+  int seed = 0;
+  for (const Case c : {Case{2, 3, 4, 3, 5}, Case{1, 1, 1, 2, 3}, Case{1, 4, 2, 4, 2}}) {
+    for (const ConvActivation act : acts) {
+      INFO("x " << c.N << "x" << c.h << "x" << c.w << "x" << c.Cin << " -> " << c.Cout << " act " << int(act.kind));
+      ++seed;
+      const Tensor x = random_tensor({c.N, c.h, c.w, c.Cin}, 100 + seed), w = random_tensor({3, 3, c.Cin, c.Cout}, 200 + seed);
+      expect_ok(gradcheck([act](auto& v) { return conv2d_upsampled(v[0], v[1], act); }, {x, w}), "conv2d_upsampled");
+      // Against the two ops it replaces, in double: values and both gradients.
+      const Tensor probe = random_tensor({c.N, 2 * c.h, 2 * c.w, c.Cout}, 300 + seed);
+      Tensor out[2], dx[2], dw[2];
+      for (int f = 0; f < 2; ++f) {
+        Var xv(x.clone(), true), wv(w.clone(), true);
+        const Var y = f ? conv2d_upsampled(xv, wv, act)
+                        : conv2d(resize_nearest(xv, 2 * c.h, 2 * c.w), wv, Conv2dArgs{1, 1, 1, act});
+        backward(sum(mul(y, constant(probe))));
+        out[f] = y.value(), dx[f] = xv.grad(), dw[f] = wv.grad();
+      }
+      for (const auto& [a, b, what] : {std::tuple{&out[0], &out[1], "y"}, {&dx[0], &dx[1], "dx"}, {&dw[0], &dw[1], "dw"}}) {
+        REQUIRE(a->shape() == b->shape());
+        double m = 0;
+        for (int64_t i = 0; i < a->numel(); ++i) m = std::max(m, std::abs(a->data<double>()[i] - b->data<double>()[i]));
+        INFO(what);
+        CHECK(m < 1e-12);
+      }
+    }
+  }
+}
+
+TEST_CASE("conv2d_upsampled in float (fast kernels) matches the float64 reference of conv2d of resize_nearest") {
+  struct Case {
+    int N, h, w, Cin, Cout;
+  };
+  // Few output channels (tap-column path), many (direct path), odd sizes.
+  for (const Case c : {Case{1, 9, 11, 6, 12}, Case{2, 5, 7, 16, 40}, Case{1, 12, 16, 24, 24}, Case{1, 3, 2, 33, 7}}) {
+    INFO("x " << c.N << "x" << c.h << "x" << c.w << "x" << c.Cin << " -> " << c.Cout);
+    const Tensor x = random_tensor({c.N, c.h, c.w, c.Cin}, 400 + c.Cout), w = random_tensor({3, 3, c.Cin, c.Cout}, 500 + c.Cin);
+    const Tensor probe = random_tensor({c.N, 2 * c.h, 2 * c.w, c.Cout}, 600);
+    Tensor out[2], dx[2], dw[2];
+    for (int f = 0; f < 2; ++f) {
+      const DType dt = f ? DType::F32 : DType::F64;
+      Var xv(x.to(dt), true), wv(w.to(dt), true);
+      const Var y = f ? conv2d_upsampled(xv, wv, ConvActivation::leaky(0.2))
+                      : conv2d(resize_nearest(xv, 2 * c.h, 2 * c.w), wv, Conv2dArgs{1, 1, 1, ConvActivation::leaky(0.2)});
+      backward(sum(mul(y, constant(probe.to(dt)))));
+      out[f] = y.value().to(DType::F64), dx[f] = xv.grad().to(DType::F64), dw[f] = wv.grad().to(DType::F64);
+    }
+    for (const auto& [a, b, what] : {std::tuple{&out[0], &out[1], "y"}, {&dx[0], &dx[1], "dx"}, {&dw[0], &dw[1], "dw"}}) {
+      REQUIRE(a->shape() == b->shape());
+      double m = 0, scale = 0;
+      for (int64_t i = 0; i < a->numel(); ++i) {
+        m = std::max(m, std::abs(a->data<double>()[i] - b->data<double>()[i]));
+        scale = std::max(scale, std::abs(a->data<double>()[i]));
+      }
+      INFO(what << ": max abs diff " << m << " of max " << scale);
+      CHECK(m <= 2e-6 * scale * std::sqrt(9.0 * c.Cin * 4 * c.h * c.w));
+    }
+  }
+  CHECK_THROWS_WITH_AS(conv2d_upsampled(constant(Tensor::zeros({1, 2, 2, 3})), constant(Tensor::zeros({3, 3, 4, 2}))),
+                       "conv2d_upsampled: weight [3,3,4,2] must be [3][3][3][Cout] for input [1,2,2,3]",
+                       std::invalid_argument);
 }
 
 TEST_CASE("fused conv activation equals conv followed by the activation op, values and gradients, bit for bit") {

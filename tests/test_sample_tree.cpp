@@ -195,6 +195,30 @@ TEST_CASE("batch_norm_train and conv2d inside a SampleScope: same values and gra
   CHECK(max_abs_diff(dg[0], dg[1]) < 1e-4);
 }
 
+TEST_CASE("conv2d_upsampled inside a SampleScope: same values and gradients as without") {
+  const int64_t N = 3, h = 4, w = 5, C = 6, Co = 7;
+  const Tensor x0 = random_tensor({N, h, w, C}, 11, -1, 1, DType::F32), w0 = random_tensor({3, 3, C, Co}, 12, -1, 1, DType::F32);
+  const Tensor probe = random_tensor({N, 2 * h, 2 * w, Co}, 13, -1, 1, DType::F32);
+  auto run = [&](bool scoped, Tensor* dx, Tensor* dw) {
+    Var x(x0.clone(), true), wv(w0.clone(), true);
+    Var y;
+    {
+      std::optional<SampleScope> scope;
+      if (scoped) scope.emplace(SampleBatch{&ProcessGroup::world(), N, {0, N}});
+      y = conv2d_upsampled(x, wv, ConvActivation::leaky(0.2));
+    }
+    backward(sum(mul(y, constant(probe))));
+    *dx = x.grad().clone(), *dw = wv.grad().clone();
+    return y.value().clone();
+  };
+  Tensor dx[2], dw[2];
+  const Tensor y_plain = run(false, &dx[0], &dw[0]);
+  const Tensor y_scoped = run(true, &dx[1], &dw[1]);
+  CHECK(max_abs_diff(y_plain, y_scoped) == 0);
+  CHECK(max_abs_diff(dx[0], dx[1]) == 0);
+  CHECK(max_abs_diff(dw[0], dw[1]) < 1e-4);
+}
+
 TEST_CASE("batch_norm_train inside a SampleScope: gradient check in double") {
   const int64_t N = 2, H = 3, W = 2, C = 2;
   const Tensor probe = random_tensor({N, H, W, C}, 8);

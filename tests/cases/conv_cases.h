@@ -77,6 +77,10 @@ inline constexpr ConvCase kConvCases[] = {
     // ... with 12 output channels (dy in tiles of 8 and 4 rows), kernel rows of 192 and of 36 floats
     {"", 2, 9, 11, 64, 12, 3, 3, 1, 1, 1, kKernelTest},
     {"", 1, 6, 40, 12, 12, 3, 3, 1, 1, 1, kKernelTest},
+    // 2x2 with padding 1: the output phases of conv2d_upsampled (tap columns for few channels, else direct)
+    {"", 1, 9, 11, 6, 12, 2, 2, 1, 1, 1, kKernelTest},
+    {"", 2, 5, 7, 16, 40, 2, 2, 1, 1, 1, kKernelTest},
+    {"", 1, 12, 16, 64, 12, 2, 2, 1, 1, 1, kKernelTest},
     // float64 gradient checks of the conv2d op against central differences
     {"", 1, 7, 9, 3, 5, 3, 3, 1, 1, 1, kGradCheck},
     {"", 2, 7, 9, 3, 4, 3, 3, 2, 1, 1, kGradCheck},
