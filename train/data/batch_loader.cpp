@@ -210,7 +210,7 @@ void BatchLoader::produce(int epoch, double p_aug, int64_t first) {
       }
       cv_.notify_all();
     }
-    if (!cfg_.p_aug_for_epoch) break;
+    if (!cfg_.p_aug_for_epoch || n == 0) break;  // an empty dataset has no next epoch to make
   }
   std::lock_guard<std::mutex> lock(mu_);
   done_ = true;
