@@ -222,10 +222,10 @@ def cmd_render(a):
         if a.config not in configs:
             fail(f"no run of configuration {a.config} in {a.results}/runs.csv")
         configs = [a.config]
-    out = ["# Native-scale tables", "",
+    out = [f"# {a.title}", "",
            "Written by `tools/native_table.py render` from `runs.csv` (one line per run, per-seed values kept),",
            "one section per configuration, in the order of their first run.",
-           "Mean ± sample std over seeds; MAE, RMSE in mm, iMAE, iRMSE in 1/km, on the held-out test rooms.",
+           f"Mean ± sample std over seeds; MAE, RMSE in mm, iMAE, iRMSE in 1/km, on {a.test_set}.",
            "Congruence (tolerance as `mondi eval`): *beats all* = share of pixels where the student is right and",
            "every teacher wrong; *neg. flips vs best* = share of pixels the best teacher (lowest MAE) gets right",
            "and the student wrong.", ""]
@@ -288,7 +288,8 @@ def cmd_selftest(a):
                        "--row", "mean", "--seed", "3", "--commit", "x", "--teacher_hash", "other", "--teachers",
                        "nearest", "harmonic", "--run", rd], capture_output=True).returncode == 0:
         fail("selftest: a run on other teacher maps was recorded into the same table")
-    cmd_render(argparse.Namespace(results=res, config="selftest"))
+    cmd_render(argparse.Namespace(results=res, config="selftest", title="Native-scale tables",
+                                  test_set="the held-out test rooms"))
     table = open(os.path.join(res, "table.md")).read()
     if "| mean | 1, 2 |" not in table:
         fail("selftest: the rendered table has no two-seed 'mean' row")
@@ -310,6 +311,9 @@ def main():
             s.add_argument("--ensemble", required=True)
             s.add_argument("--row", required=True)
             s.add_argument("--seed", type=int, required=True)
+        if name == "render":
+            s.add_argument("--title", default="Native-scale tables", help="heading of table.md")
+            s.add_argument("--test_set", default="the held-out test rooms", help="what the metrics are measured on")
         if name == "record":
             s.add_argument("--commit", required=True)
             s.add_argument("--teacher_hash", required=True)

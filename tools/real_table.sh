@@ -136,5 +136,6 @@ for ens in $ENSEMBLES; do
   run_rows real_$ens "$(teacher_hash "${MAPS[@]}")"
   for t in "${TEACHERS[@]}"; do record_teacher "$t" "$TE/test_teacher_output-$t.txt"; done
 done
-$PY tools/native_table.py render --results "$RESULTS"
+$PY tools/native_table.py render --results "$RESULTS" --title "Real-sequence tables (TUM RGB-D fr1_rpy)" \
+  --test_set "the test frames (the last 30% of the sequence, after a gap)"
 echo "table: $RESULTS/table.md"
