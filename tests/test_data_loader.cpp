@@ -56,6 +56,23 @@ struct LoaderSetup {
   }
 };
 
+// 6 samples at 6x7 without teachers or stereo, files not checked up front (so a test can remove one),
+// batches of 2 in dataset order.
+struct UncheckedSet {
+  TinySet set;
+  Dataset ds;
+  LoaderConfig lc;
+  explicit UncheckedSet(const std::string& name) : set(make_tiny_set(name, 6, 6, 7, 0, false)), ds(config(set)) {
+    lc.batch_size = 2;
+    lc.shuffle = false;
+  }
+  static DatasetConfig config(const TinySet& s) {
+    DatasetConfig dc = tiny_config(s, false);
+    dc.check_files_exist = false;
+    return dc;
+  }
+};
+
 }  // namespace
 
 TEST_CASE("epoch order: a permutation, a pure function of (seed, epoch)") {
@@ -173,16 +190,11 @@ TEST_CASE("a loader thread that goes on into the next epoch gives the same batch
 }
 
 TEST_CASE("an error in the epoch the loader thread went on to is raised in that epoch, not before") {
-  TinySet s = make_tiny_set("loader_err_next", 6, 6, 7, 0, false);
-  DatasetConfig dc = tiny_config(s, false);
-  dc.check_files_exist = false;
-  Dataset ds(dc);
-  std::filesystem::remove(s.dir / "cam0/3_sparse.png");  // sample 3: batch 1 of every epoch
-  LoaderConfig lc;
-  lc.batch_size = 2;
-  lc.shuffle = false;
+  UncheckedSet u("loader_err_next");
+  std::filesystem::remove(u.set.dir / "cam0/3_sparse.png");  // sample 3: batch 1 of every epoch
+  LoaderConfig lc = u.lc;
   lc.p_aug_for_epoch = [](int) { return 1.0; };
-  BatchLoader loader(ds, nullptr, lc);
+  BatchLoader loader(u.ds, nullptr, lc);
   loader.start_epoch(1, 1.0, 2);  // epoch 1 from its last batch, which loads
   Batch b;
   REQUIRE(loader.next(b));
@@ -196,7 +208,7 @@ TEST_CASE("an error in the epoch the loader thread went on to is raised in that 
   const std::string e = error_of([&] { loader.next(b); });
   CHECK(e.find("3_sparse.png: file not found") != std::string::npos);
   CHECK(loader.threads_started() == 1);
-  std::filesystem::remove_all(s.dir);
+  std::filesystem::remove_all(u.set.dir);
 }
 
 TEST_CASE("a rank's loader holds its slice of each batch, and one_sample cuts a batch into samples") {
@@ -235,13 +247,10 @@ TEST_CASE("a rank's loader holds its slice of each batch, and one_sample cuts a 
 }
 
 TEST_CASE("loader thread errors are rethrown in the consumer; shutdown mid-epoch is clean") {
-  TinySet s = make_tiny_set("loader_err", 6, 6, 7, 0, false);
-  DatasetConfig dc = tiny_config(s, false);
-  dc.check_files_exist = false;
-  Dataset ds(dc);
-  LoaderConfig lc;
-  lc.batch_size = 2;
-  lc.shuffle = false;
+  UncheckedSet u("loader_err");
+  const TinySet& s = u.set;
+  const Dataset& ds = u.ds;
+  const LoaderConfig lc = u.lc;
   {
     BatchLoader early(ds, nullptr, lc);  // destroyed while the thread is blocked on a full queue
     early.start_epoch(1);
