@@ -29,9 +29,10 @@ RUN_FIELDS = ["config", "ensemble", "row", "seed", "commit", "teacher_hash", "te
               "val_mae_first", "val_mae_mid", "val_mae_last", "val_mae_best"]
 CONG_FIELDS = ["config", "ensemble", "row", "seed", "teacher", "teacher_right", "negative_flip"]
 VAL_FIELDS = ["config", "ensemble", "row", "seed", "step", "mae", "rmse", "imae", "irmse"]
-ROW_ORDER = ["none", "mean_no_unsup", "mean", "median", "random", "mondi_no_beta", "mondi"]
+ROW_ORDER = ["none", "mean_no_unsup", "mean", "median", "random", "mondi_no_beta", "mondi", "mondi_full_unsup"]
 ROW_NAMES = {"none": "unsupervised loss only", "mean_no_unsup": "mean, no unsupervised loss", "mean": "mean",
-             "median": "median", "random": "random", "mondi_no_beta": "ours without β", "mondi": "ours"}
+             "median": "median", "random": "random", "mondi_no_beta": "ours without β", "mondi": "ours",
+             "mondi_full_unsup": "ours, unsupervised terms at weight 1 (λ = 0)"}
 ENSEMBLES = ["unsupervised", "supervised", "heterogeneous"]
 
 

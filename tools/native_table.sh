@@ -8,7 +8,8 @@
 #   --out:       working folder: data, teacher maps, runs (default runs/native; never committed)
 #   --results:   where runs.csv, congruence.csv, validation.csv and table.md go (default docs/results/native)
 #   --ensembles: any of unsupervised supervised heterogeneous (default: all three, in that order)
-#   --rows:      any of none mean median random mondi_no_beta mondi mean_no_unsup (default: all)
+#   --rows:      any of none mean median random mondi_no_beta mondi mean_no_unsup
+#                mondi_full_unsup (default: all but the diagnostic row mondi_full_unsup)
 #   --seeds:     student seeds (default "1 2 3"); data and teachers are fixed
 #   --epochs:    student epochs of 60 steps (default 10; the reference's 50-epoch schedule is scaled to it)
 #   --teacher_epochs: epochs of the learned teachers (default 10, the same scaled schedule); teachers are
@@ -32,7 +33,7 @@ while (($#)); do
     --teacher_epochs) TEACHER_EPOCHS="$2"; shift ;;
     --skip_setup) SETUP=0 ;;
     --smoke) SMOKE=1 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "native_table.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift

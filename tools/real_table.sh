@@ -12,7 +12,8 @@
 #   --results: where runs.csv, congruence.csv, validation.csv and table.md go (default docs/results/real)
 #   --ensembles: classical (the four built-in teachers) and/or unsupervised (those and a KBNet trained
 #              here without ground truth) (default: both)
-#   --rows:    any of none mean median random mondi_no_beta mondi mean_no_unsup (default: all)
+#   --rows:    any of none mean median random mondi_no_beta mondi mean_no_unsup
+#                mondi_full_unsup (default: all but the diagnostic row mondi_full_unsup)
 #   --seeds:   student seeds (default "1 2 3")
 #   --epochs:  epochs of 56 steps (default 10; the reference schedule is scaled to it)
 #   --prepare_only: clone, split, import and run the classical teachers, then stop
@@ -33,7 +34,7 @@ while (($#)); do
     --skip_setup) SETUP=0 ;;
     --ensembles) ENSEMBLES="$2"; shift ;;
     --prepare_only) PREPARE_ONLY=1 ;;
-    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "real_table.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift

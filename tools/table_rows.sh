@@ -9,7 +9,7 @@
 check_table_args() {  # $1: the script's name for messages; checks ROWS, SEEDS and EPOCHS
   local r s
   for r in $ROWS; do
-    [[ $r =~ ^(none|mean|median|random|mondi_no_beta|mondi|mean_no_unsup)$ ]] || { echo "$1: --rows: unknown '$r'" >&2; exit 2; }
+    [[ $r =~ ^(none|mean|median|random|mondi_no_beta|mondi|mean_no_unsup|mondi_full_unsup)$ ]] || { echo "$1: --rows: unknown '$r'" >&2; exit 2; }
   done
   for s in $SEEDS; do [[ $s =~ ^[0-9]+$ ]] || { echo "$1: --seeds: '$s' is not a seed" >&2; exit 2; }; done
   [[ $EPOCHS =~ ^[1-9][0-9]*$ ]] || { echo "$1: --epochs: '$EPOCHS' is not a positive integer" >&2; exit 2; }
@@ -19,6 +19,9 @@ row_flags() {  # the `mondi train` flags that make row $1
   case $1 in
     none) echo --ensemble_method none "${UNSUP[@]}" ;;
     mean_no_unsup) echo --ensemble_method mean --w_color 0 --w_structure 0 --w_sparse_depth 0 --w_smoothness 0 ;;
+    # Not a row of the paper: ours with λ = 0, so Q = 1[d̄ > 0] and the unsupervised terms keep weight 1
+    # everywhere, as in the mean row. It isolates selection from the loss's composition.
+    mondi_full_unsup) echo --ensemble_method mondi --w_ensemble_temperature 0 ;;
     *) echo --ensemble_method "$1" ;;
   esac
 }
