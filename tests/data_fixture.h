@@ -1,5 +1,6 @@
 #pragma once
 // A tiny dataset in the reference layout, written to a temporary folder, for the data tests.
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -28,6 +29,19 @@ inline std::filesystem::path temp_folder(const std::string& name) {
   std::filesystem::create_directories(d);
   return d;
 }
+
+// temp_folder(name) for the life of the test program: removed when it exits, unless MONDI_KEEP_TEST_FILES
+// is set (to look at the outputs). Hold one as a function-local static.
+struct ScratchFolder {
+  std::filesystem::path path;
+  explicit ScratchFolder(const std::string& name) : path(temp_folder(name)) {}
+  ~ScratchFolder() {
+    std::error_code ec;
+    if (!std::getenv("MONDI_KEEP_TEST_FILES")) std::filesystem::remove_all(path, ec);
+  }
+  ScratchFolder(const ScratchFolder&) = delete;
+  ScratchFolder& operator=(const ScratchFolder&) = delete;
+};
 
 // Deterministic image with integral values 0..255.
 inline Tensor test_image(int64_t H, int64_t W, uint64_t seed) {

@@ -27,9 +27,8 @@ namespace {
 bool same(Rgb8 a, Rgb8 b) { return a.r == b.r && a.g == b.g && a.b == b.b; }
 
 fs::path tmp_dir() {
-  const fs::path d = fs::temp_directory_path() / ("mondi_test_canvas_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
+  static const data::testing::ScratchFolder dir("test_canvas");
+  return dir.path;
 }
 
 fs::path write_text(const std::string& name, const std::string& text) {

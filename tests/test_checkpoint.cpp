@@ -8,6 +8,7 @@
 #include <fstream>
 #include <vector>
 
+#include "data_fixture.h"
 #include "engine/crc32.h"
 #include "engine/adam.h"
 #include "engine/ops.h"
@@ -21,9 +22,8 @@ using namespace mondi::model;
 namespace {
 
 std::string tmp_path(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("mondi-test-checkpoint-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  static const data::testing::ScratchFolder dir("test_checkpoint");
+  return (dir.path / name).string();
 }
 
 std::string read_all(const std::string& p) {

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 
+#include "data_fixture.h"
 #include "engine/allocator.h"
 #include "engine/npy.h"
 #include "engine/rng.h"
@@ -79,8 +80,8 @@ TEST_CASE("philox is a pure function of (seed, stream, index)") {
 }
 
 TEST_CASE("npy round trip and clear errors") {
-  auto dir = std::filesystem::temp_directory_path() / "mondi_test_npy";
-  std::filesystem::create_directories(dir);
+  static const data::testing::ScratchFolder scratch("test_npy");
+  const auto& dir = scratch.path;
   Tensor t = Tensor::from({2, 3}, std::vector<float>{1, 2, 3, 4, 5, 6.5f});
   save_npy((dir / "a.npy").string(), t);
   Tensor u = load_npy((dir / "a.npy").string());

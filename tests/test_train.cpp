@@ -11,6 +11,7 @@
 #include <map>
 #include <vector>
 
+#include "data_fixture.h"
 #include "engine/image_file.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
@@ -23,10 +24,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+const data::testing::ScratchFolder& scratch() {
+  static const data::testing::ScratchFolder dir("test_train");
+  return dir;
+}
+
 const fs::path& dataset_root() {
   static const fs::path root = [] {
-    fs::path r = fs::temp_directory_path() / "mondi_test_train";
-    fs::remove_all(r);
+    fs::path r = scratch().path / "data";
     synth::SynthOptions o;
     o.output_path = r.string();
     o.seed = 3;
@@ -83,7 +88,7 @@ train::TrainConfig tiny_config(const std::string& out, bool posenet) {
   c.n_batch = 2;
   c.lr_depth = train::PiecewiseSchedule({2e-4}, {100}, "lr");
   c.lr_pose = c.lr_depth;
-  c.checkpoint_path = (fs::temp_directory_path() / "mondi_test_train_runs" / out).string();
+  c.checkpoint_path = (scratch().path / "runs" / out).string();
   fs::remove_all(c.checkpoint_path);
   c.n_checkpoint = 1000;
   c.n_summary = 0;
