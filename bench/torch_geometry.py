@@ -10,11 +10,15 @@ Usage: OMP_WAIT_POLICY=passive /usr/bin/python3 bench/torch_geometry.py [threads
 prints the median and minimum wall time and the median CPU time (all threads) per op in ms.
 """
 import math
+import os
 import sys
 import time
 
 import torch
 import torch.nn.functional as F
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
+import torch_reproject  # noqa: E402
 
 threads = int(sys.argv[1]) if len(sys.argv) > 1 else 2
 reps = int(sys.argv[2]) if len(sys.argv) > 2 else 10
@@ -61,17 +65,8 @@ def gs_fwd_bwd():
     out.backward(dout)
 
 
-xy1 = torch.stack([u.reshape(-1), v.reshape(-1), torch.ones(H * W)], 0).expand(N, 3, H * W)
-
-
 def reproject(d):
-    P = torch.matmul(torch.inverse(K), xy1) * d.reshape(N, 1, -1)
-    P = torch.cat([P, torch.ones(N, 1, H * W)], 1)
-    Kh = torch.zeros(N, 4, 4)
-    Kh[:, 0:3, 0:3] = K
-    Kh[:, 3, 3] = 1
-    Q = torch.matmul(torch.matmul(Kh, T)[:, 0:3, :], P)
-    return Q[:, 0:2, :] / (Q[:, 2:3, :] + 1e-7)
+    return torch_reproject.reproject(d, K, T)
 
 
 def rp_fwd():

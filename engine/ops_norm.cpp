@@ -18,6 +18,7 @@ namespace mondi {
 // Inside a SampleScope the tensor holds this process's slice of a larger batch: Σx, Σ(x−μ)², Σ dy and
 // Σ dy·x̂ are formed per sample and summed over the whole batch in the fixed tree (engine/sample_scope.h),
 // so M counts every sample of the batch and every process gets the same statistics and gradients.
+// The per-sample sums run one sample per thread, each over its rows in order.
 Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor running_mean, Tensor running_var,
                      double momentum, double eps, const std::string& layer) {
   const ProfileScope prof("batch_norm_train");
@@ -55,20 +56,28 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
           var[c] += d * d;
         }
     } else {
+      // One sample per iteration, its rows in order: the sums do not depend on the thread count.
       const int64_t n = scope->slice.size();
       std::vector<double> parts(std::size_t(n * C), 0.0);
-      for (int64_t k = 0; k < n; ++k)
+#pragma omp parallel for schedule(static)
+      for (int64_t k = 0; k < n; ++k) {
+        double* pk = parts.data() + k * C;
         for (int64_t m = k * R; m < (k + 1) * R; ++m)
-          for (int64_t c = 0; c < C; ++c) parts[std::size_t(k * C + c)] += double(px[m * C + c]);
+          for (int64_t c = 0; c < C; ++c) pk[c] += double(px[m * C + c]);
+      }
       sum_over_samples(*scope, parts.data(), C, mu.data());
       for (int64_t c = 0; c < C; ++c) mu[c] /= double(M);
       std::fill(parts.begin(), parts.end(), 0.0);
-      for (int64_t k = 0; k < n; ++k)
+      const double* pmu = mu.data();
+#pragma omp parallel for schedule(static)
+      for (int64_t k = 0; k < n; ++k) {
+        double* pk = parts.data() + k * C;
         for (int64_t m = k * R; m < (k + 1) * R; ++m)
           for (int64_t c = 0; c < C; ++c) {
-            double d = double(px[m * C + c]) - mu[c];
-            parts[std::size_t(k * C + c)] += d * d;
+            double d = double(px[m * C + c]) - pmu[c];
+            pk[c] += d * d;
           }
+      }
       sum_over_samples(*scope, parts.data(), C, var.data());
     }
     for (int64_t c = 0; c < C; ++c) {
@@ -111,12 +120,15 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
         // Per sample [dβ | dγ], summed over the batch.
         const int64_t n = scope->slice.size();
         std::vector<double> parts(std::size_t(n * 2 * C), 0.0), total(std::size_t(2 * C));
-        for (int64_t k = 0; k < n; ++k)
+#pragma omp parallel for schedule(static)
+        for (int64_t k = 0; k < n; ++k) {
+          double* pk = parts.data() + k * 2 * C;
           for (int64_t m = k * R; m < (k + 1) * R; ++m)
             for (int64_t c = 0; c < C; ++c) {
-              parts[std::size_t(k * 2 * C + c)] += double(pg[m * C + c]);
-              parts[std::size_t(k * 2 * C + C + c)] += double(pg[m * C + c]) * double(ph[m * C + c]);
+              pk[c] += double(pg[m * C + c]);
+              pk[C + c] += double(pg[m * C + c]) * double(ph[m * C + c]);
             }
+        }
         sum_over_samples(*scope, parts.data(), 2 * C, total.data());
         std::copy(total.begin(), total.begin() + C, dbeta.begin());
         std::copy(total.begin() + C, total.end(), dgamma.begin());

@@ -3,10 +3,11 @@
 // region, and all of them are wrong in one region. The distilled depth must equal the truth almost
 // everywhere, and the monitor must drop where every teacher is wrong.
 #include <doctest/doctest.h>
+#include <omp.h>
 
 #include <algorithm>
-
 #include <cmath>
+#include <cstring>
 
 #include "train/ensemble.h"
 
@@ -145,6 +146,12 @@ TEST_CASE("selection recovers the truth from teachers with disjoint errors; the 
     EnsembleResult w = select_teachers(cfg, It, teachers, {}, K, z, valid, 1, 3);
     CHECK(w.warmup);
     CHECK(w.monitor.data<float>()[100] == doctest::Approx(std::exp(-0.1 * 0.05)));
+    EnsembleConfig big = cfg;  // a large λ with --ensemble_warmup_error 0.005/λ keeps the warm-up's Q
+    big.lambda = 1e4;
+    big.warmup_error = 0.005 / big.lambda;
+    EnsembleResult wb = select_teachers(big, It, teachers, {}, K, z, valid, 1, 3);
+    CHECK(wb.monitor.data<float>()[100] == doctest::Approx(std::exp(-0.1 * 0.05)));
+    CHECK(wb.unsup_weight.data<float>()[100] == doctest::Approx(1 - std::exp(-0.1 * 0.05)));
   }
   SUBCASE("sparse overwrite replaces close distilled values by the sparse depth") {
     EnsembleConfig o;
@@ -194,6 +201,35 @@ TEST_CASE("selection recovers the truth from teachers with disjoint errors; the 
     }
     CHECK(n > 0);
     CHECK(capped.n_capped == n);
+  }
+  SUBCASE("1 and 2 threads select the same teachers, bit for bit") {
+    auto same_bits = [](const Tensor& a, const Tensor& b) {
+      return a.numel() == b.numel() && std::memcmp(a.data<float>(), b.data<float>(), size_t(a.numel()) * 4) == 0;
+    };
+    const int saved = omp_get_max_threads();
+    for (EnsembleMethod method : {EnsembleMethod::MonDi, EnsembleMethod::MonDiNoBeta, EnsembleMethod::Mean,
+                                  EnsembleMethod::Median}) {
+      EnsembleConfig c;
+      c.method = method;
+      c.max_target_depth = 2.3;  // about half the plane, so the cap's count is exercised too
+      c.overwrite_all_methods = true;
+      c.combine = method == EnsembleMethod::MonDiNoBeta ? ViewCombine::Mean : ViewCombine::Min;
+      omp_set_num_threads(1);
+      const EnsembleResult one = select_teachers(c, It, teachers, views, K, z, valid, 1, 0);
+      omp_set_num_threads(2);
+      const EnsembleResult two = select_teachers(c, It, teachers, views, K, z, valid, 1, 0);
+      CAPTURE(ensemble_method_name(method));
+      CHECK(same_bits(one.distilled, two.distilled));
+      CHECK(same_bits(one.error, two.error));
+      CHECK(same_bits(one.monitor, two.monitor));
+      CHECK(same_bits(one.unsup_weight, two.unsup_weight));
+      CHECK(one.winner == two.winner);
+      CHECK(one.wins == two.wins);
+      CHECK(one.beta == two.beta);
+      CHECK(one.n_capped == two.n_capped);
+      CHECK(one.n_capped > 0);
+    }
+    omp_set_num_threads(saved);
   }
   CHECK_THROWS_WITH_AS(parse_ensemble_method("best"), doctest::Contains("--ensemble_method"), std::invalid_argument);
 }

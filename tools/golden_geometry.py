@@ -20,6 +20,7 @@ import sys
 import numpy as np
 import torch
 
+import torch_reproject
 from case_list import rows
 
 torch.set_default_dtype(torch.float64)
@@ -106,16 +107,7 @@ def rodrigues(v):
 
 def reproject(depth, K, T):
     n, _, h, w = depth.shape
-    v, u = torch.meshgrid(torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij")
-    xy1 = torch.stack([u.reshape(-1), v.reshape(-1), torch.ones(h * w)], 0).expand(n, 3, h * w)
-    P = torch.matmul(torch.inverse(K), xy1) * depth.reshape(n, 1, -1)
-    P = torch.cat([P, torch.ones(n, 1, h * w)], 1)
-    Kh = torch.zeros(n, 4, 4)
-    Kh[:, 0:3, 0:3] = K
-    Kh[:, 3, 3] = 1
-    Q = torch.matmul(torch.matmul(Kh, T)[:, 0:3, :], P)
-    pix = Q[:, 0:2, :] / (Q[:, 2:3, :] + 1e-7)
-    return pix.reshape(n, 2, h, w).permute(0, 2, 3, 1)  # [N,H,W,2] pixel units
+    return torch_reproject.reproject(depth, K, T).reshape(n, 2, h, w).permute(0, 2, 3, 1)  # [N,H,W,2] pixels
 
 
 (_P,) = rows("geometry_cases.h", "kPixelGridCases", ("N", "H", "W"), "kPixelGolden")

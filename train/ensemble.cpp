@@ -137,11 +137,15 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
         }
         float* a = Pi[i].data<float>();
         const float* b = s.data<float>();
-        for (int64_t p = 0; p < P; ++p) a[p] = cfg.combine == ViewCombine::Min ? std::min(a[p], b[p]) : a[p] + b[p];
+        const bool take_min = cfg.combine == ViewCombine::Min;
+#pragma omp parallel for schedule(static)
+        for (int64_t p = 0; p < P; ++p) a[p] = take_min ? std::min(a[p], b[p]) : a[p] + b[p];
       }
       if (cfg.combine == ViewCombine::Mean && views.size() > 1) {
         float* a = Pi[i].data<float>();
-        for (int64_t p = 0; p < P; ++p) a[p] /= float(views.size());
+        const float nv = float(views.size());
+#pragma omp parallel for schedule(static)
+        for (int64_t p = 0; p < P; ++p) a[p] /= nv;
       }
     }
     // β_i per image.
@@ -149,31 +153,36 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
       Tensor zdil = Tensor::empty(map_shape);
       kernels::pool2d_forward(kernels::PoolKind::MinNonZero, N, H, W, 1, cfg.dilate_kernel, sparse.data<float>(),
                               zdil.data<float>(), nullptr);
-      for (int n = 0; n < N; ++n)
-        for (int i = 0; i < M; ++i) {
-          const double Z = sparse_deviation(cfg, teachers[i].data<float>() + n * HW, sparse.data<float>() + n * HW,
-                                            zdil.data<float>() + n * HW, H, W);
-          r.beta[size_t(n) * M + i] = 1.0 - std::exp(-cfg.alpha * Z);
-        }
+      // One (image, teacher) pair per iteration: each Z_i is summed in pixel order by one thread.
+#pragma omp parallel for schedule(static)
+      for (int ni = 0; ni < N * M; ++ni) {
+        const int n = ni / M, i = ni % M;
+        const double Z = sparse_deviation(cfg, teachers[i].data<float>() + n * HW, sparse.data<float>() + n * HW,
+                                          zdil.data<float>() + n * HW, H, W);
+        r.beta[size_t(ni)] = 1.0 - std::exp(-cfg.alpha * Z);
+      }
     }
     // argmin_i β_i P_i, first index on ties.
-    for (int n = 0; n < N; ++n)
-      for (int64_t q = 0; q < HW; ++q) {
-        const int64_t p = n * HW + q;
-        int best = 0;
-        float best_e = float(r.beta[size_t(n) * M] * Pi[0].data<float>()[p]);
-        for (int i = 1; i < M; ++i) {
-          const float e = float(r.beta[size_t(n) * M + i] * Pi[i].data<float>()[p]);
-          if (e < best_e) {
-            best_e = e;
-            best = i;
-          }
+    std::vector<const float*> pi(M), di(M);
+    for (int i = 0; i < M; ++i) pi[i] = Pi[i].data<float>(), di[i] = teachers[i].data<float>();
+    int32_t* winner = r.winner.data();
+#pragma omp parallel for schedule(static)
+    for (int64_t p = 0; p < P; ++p) {
+      const double* beta = r.beta.data() + size_t(p / HW) * M;
+      int best = 0;
+      float best_e = float(beta[0] * pi[0][p]);
+      for (int i = 1; i < M; ++i) {
+        const float e = float(beta[i] * pi[i][p]);
+        if (e < best_e) {
+          best_e = e;
+          best = i;
         }
-        r.winner[p] = best;
-        ++r.wins[best];
-        db[p] = teachers[best].data<float>()[p];
-        eb[p] = best_e;
       }
+      winner[p] = best;
+      db[p] = di[best][p];
+      eb[p] = best_e;
+    }
+    for (int64_t p = 0; p < P; ++p) ++r.wins[size_t(winner[p])];
   } else if (cfg.method == EnsembleMethod::Random) {
     pick_all(int(Rng(seed, stream_id("ensemble-random")).below(random_key, uint64_t(M))));
   } else if (cfg.method == EnsembleMethod::Single) {
@@ -182,16 +191,23 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
                                   std::to_string(M) + " teachers");
     pick_all(cfg.single_teacher);
   } else {  // Mean or Median
-    std::vector<float> vals(M);
-    for (int64_t p = 0; p < P; ++p) {
-      for (int i = 0; i < M; ++i) vals[i] = teachers[i].data<float>()[p];
-      if (cfg.method == EnsembleMethod::Mean) {
-        double s = 0;
-        for (float v : vals) s += v;
-        db[p] = float(s / M);
-      } else {  // lower median, as torch.median
-        std::nth_element(vals.begin(), vals.begin() + (M - 1) / 2, vals.end());
-        db[p] = vals[(M - 1) / 2];
+    std::vector<const float*> di(M);
+    for (int i = 0; i < M; ++i) di[i] = teachers[i].data<float>();
+    const bool mean = cfg.method == EnsembleMethod::Mean;
+#pragma omp parallel
+    {
+      std::vector<float> vals(M);
+#pragma omp for schedule(static)
+      for (int64_t p = 0; p < P; ++p) {
+        for (int i = 0; i < M; ++i) vals[i] = di[i][p];
+        if (mean) {
+          double s = 0;
+          for (float v : vals) s += v;
+          db[p] = float(s / M);
+        } else {  // lower median, as torch.median
+          std::nth_element(vals.begin(), vals.begin() + (M - 1) / 2, vals.end());
+          db[p] = vals[(M - 1) / 2];
+        }
       }
     }
   }
@@ -203,16 +219,21 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
   float* u = r.unsup_weight.data<float>();
   const bool monitored = selects && cfg.lambda > 0;
   const bool overwrite = cfg.overwrite_delta > 0 && (selects || cfg.overwrite_all_methods);
+  const double delta = cfg.overwrite_delta, cap = cfg.max_target_depth;
+  const float lambda = float(cfg.lambda);
+  int64_t n_capped = 0;
+#pragma omp parallel for schedule(static) reduction(+ : n_capped)
   for (int64_t p = 0; p < P; ++p) {
-    if (overwrite && v[p] > 0 && std::abs(db[p] - z[p]) < cfg.overwrite_delta) db[p] = z[p];
-    if (cfg.max_target_depth > 0 && db[p] > cfg.max_target_depth) {
+    if (overwrite && v[p] > 0 && std::abs(db[p] - z[p]) < delta) db[p] = z[p];
+    if (cap > 0 && db[p] > cap) {
       db[p] = 0;
-      ++r.n_capped;
+      ++n_capped;
     }
     const float ind = db[p] > 0 ? 1.0f : 0.0f;
-    q[p] = monitored ? ind * std::exp(-float(cfg.lambda) * eb[p]) : ind;
+    q[p] = monitored ? ind * std::exp(-lambda * eb[p]) : ind;
     u[p] = monitored ? 1.0f - q[p] : 1.0f;
   }
+  r.n_capped = n_capped;
   return r;
 }
 
