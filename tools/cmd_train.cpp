@@ -192,6 +192,10 @@ void add_objective_flags(cli::Flags& f, train::TrainConfig& c, Unbound& u) {
   f.add_double("--w_sparse_depth", "w_sz, sparse depth consistency", &l.w_sparse_depth, l.w_sparse_depth, cli::between(0, 1e6));
   f.add_double("--w_ensemble_depth", "w_md, distillation", &l.w_ensemble_depth, l.w_ensemble_depth, cli::between(0, 1e6));
   f.add_double("--w_ensemble_temperature", "lambda of the monitor Q = exp(-lambda E)", &e.lambda, e.lambda, cli::between(0, 1e6));
+  f.add_double("--ensemble_warmup_error",
+               "E of every pixel during the warm-up, so Q = exp(-lambda E) there (the reference: 0.05; with a larger "
+               "lambda, 0.005/lambda keeps its warm-up Q of 0.995)",
+               &e.warmup_error, e.warmup_error, cli::between(0, 1e6));
   f.add_double("--w_sparse_select_ensemble", "alpha of beta = 1 - exp(-alpha Z) (code: VOID 1.0, KITTI 0.001; paper VOID 0.1)",
                &e.alpha, e.alpha, cli::between(0, 1e6));
   f.add_int("--sparse_select_dilate_kernel_size", "k of the sparse min-dilation", &e.dilate_kernel, e.dilate_kernel,
