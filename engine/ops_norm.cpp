@@ -18,7 +18,6 @@ namespace mondi {
 // Inside a SampleScope the tensor holds this process's slice of a larger batch: Σx, Σ(x−μ)², Σ dy and
 // Σ dy·x̂ are formed per sample and summed over the whole batch in the fixed tree (engine/sample_scope.h),
 // so M counts every sample of the batch and every process gets the same statistics and gradients.
-// The per-sample sums run one sample per thread, each over its rows in order.
 Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor running_mean, Tensor running_var,
                      double momentum, double eps, const std::string& layer) {
   const ProfileScope prof("batch_norm_train");
@@ -56,7 +55,7 @@ Var batch_norm_train(const Var& x, const Var& gamma, const Var& beta, Tensor run
           var[c] += d * d;
         }
     } else {
-      // One sample per iteration, its rows in order: the sums do not depend on the thread count.
+      // Each sample summed by one thread, over its rows in order: the sums do not depend on the thread count.
       const int64_t n = scope->slice.size();
       std::vector<double> parts(std::size_t(n * C), 0.0);
 #pragma omp parallel for schedule(static)

@@ -211,7 +211,7 @@ TEST_CASE("selection recovers the truth from teachers with disjoint errors; the 
                                   EnsembleMethod::Median}) {
       EnsembleConfig c;
       c.method = method;
-      c.max_target_depth = 2.3;  // about half the plane, so the cap's count is exercised too
+      c.max_target_depth = 2.3;  // below the plane's far edge (2.39 m), so the cap's count is exercised too
       c.overwrite_all_methods = true;
       c.combine = method == EnsembleMethod::MonDiNoBeta ? ViewCombine::Mean : ViewCombine::Min;
       omp_set_num_threads(1);
