@@ -204,7 +204,7 @@ TEST_CASE("selection recovers the truth from teachers with disjoint errors; the 
   }
   SUBCASE("1 and 2 threads select the same teachers, bit for bit") {
     auto same_bits = [](const Tensor& a, const Tensor& b) {
-      return a.numel() == b.numel() && std::memcmp(a.data<float>(), b.data<float>(), size_t(a.numel()) * 4) == 0;
+      return a.shape() == b.shape() && std::memcmp(a.raw(), b.raw(), a.bytes()) == 0;
     };
     const int saved = omp_get_max_threads();
     for (EnsembleMethod method : {EnsembleMethod::MonDi, EnsembleMethod::MonDiNoBeta, EnsembleMethod::Mean,

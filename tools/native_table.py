@@ -34,6 +34,7 @@ ROW_NAMES = {"none": "unsupervised loss only", "mean_no_unsup": "mean, no unsupe
              "median": "median", "random": "random", "mondi_no_beta": "ours without β", "mondi": "ours",
              "mondi_full_unsup": "ours, unsupervised terms at weight 1 (λ = 0)"}
 ENSEMBLES = ["unsupervised", "supervised", "heterogeneous"]
+TITLE, TEST_SET = "Native-scale tables", "the held-out test rooms"  # render's defaults
 
 
 def fail(msg):
@@ -289,8 +290,7 @@ def cmd_selftest(a):
                        "--row", "mean", "--seed", "3", "--commit", "x", "--teacher_hash", "other", "--teachers",
                        "nearest", "harmonic", "--run", rd], capture_output=True).returncode == 0:
         fail("selftest: a run on other teacher maps was recorded into the same table")
-    cmd_render(argparse.Namespace(results=res, config="selftest", title="Native-scale tables",
-                                  test_set="the held-out test rooms"))
+    cmd_render(argparse.Namespace(results=res, config="selftest", title=TITLE, test_set=TEST_SET))
     table = open(os.path.join(res, "table.md")).read()
     if "| mean | 1, 2 |" not in table:
         fail("selftest: the rendered table has no two-seed 'mean' row")
@@ -313,8 +313,8 @@ def main():
             s.add_argument("--row", required=True)
             s.add_argument("--seed", type=int, required=True)
         if name == "render":
-            s.add_argument("--title", default="Native-scale tables", help="heading of table.md")
-            s.add_argument("--test_set", default="the held-out test rooms", help="what the metrics are measured on")
+            s.add_argument("--title", default=TITLE, help="heading of table.md")
+            s.add_argument("--test_set", default=TEST_SET, help="what the metrics are measured on")
         if name == "record":
             s.add_argument("--commit", required=True)
             s.add_argument("--teacher_hash", required=True)

@@ -112,10 +112,11 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
                                           "' needs at least one teacher (--teacher_paths)");
   float* db = r.distilled.data<float>();
   float* eb = r.error.data<float>();
+  std::vector<const float*> di(M);  // teacher i's depth map
+  for (int i = 0; i < M; ++i) di[i] = teachers[i].data<float>();
   const bool selects = cfg.method == EnsembleMethod::MonDi || cfg.method == EnsembleMethod::MonDiNoBeta;
   auto pick_all = [&](int i) {
-    const float* d = teachers[i].data<float>();
-    std::copy(d, d + P, db);
+    std::copy(di[i], di[i] + P, db);
     std::fill(r.winner.begin(), r.winner.end(), i);
     r.wins[i] += P;
   };
@@ -157,14 +158,14 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
 #pragma omp parallel for schedule(static)
       for (int ni = 0; ni < N * M; ++ni) {
         const int n = ni / M, i = ni % M;
-        const double Z = sparse_deviation(cfg, teachers[i].data<float>() + n * HW, sparse.data<float>() + n * HW,
+        const double Z = sparse_deviation(cfg, di[i] + n * HW, sparse.data<float>() + n * HW,
                                           zdil.data<float>() + n * HW, H, W);
         r.beta[size_t(ni)] = 1.0 - std::exp(-cfg.alpha * Z);
       }
     }
     // argmin_i β_i P_i, first index on ties.
-    std::vector<const float*> pi(M), di(M);
-    for (int i = 0; i < M; ++i) pi[i] = Pi[i].data<float>(), di[i] = teachers[i].data<float>();
+    std::vector<const float*> pi(M);
+    for (int i = 0; i < M; ++i) pi[i] = Pi[i].data<float>();
     int32_t* winner = r.winner.data();
 #pragma omp parallel for schedule(static)
     for (int64_t p = 0; p < P; ++p) {
@@ -191,8 +192,6 @@ EnsembleResult select_teachers(const EnsembleConfig& cfg, const Tensor& image_t,
                                   std::to_string(M) + " teachers");
     pick_all(cfg.single_teacher);
   } else {  // Mean or Median
-    std::vector<const float*> di(M);
-    for (int i = 0; i < M; ++i) di[i] = teachers[i].data<float>();
     const bool mean = cfg.method == EnsembleMethod::Mean;
 #pragma omp parallel
     {
