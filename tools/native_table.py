@@ -29,10 +29,12 @@ RUN_FIELDS = ["config", "ensemble", "row", "seed", "commit", "teacher_hash", "te
               "val_mae_first", "val_mae_mid", "val_mae_last", "val_mae_best"]
 CONG_FIELDS = ["config", "ensemble", "row", "seed", "teacher", "teacher_right", "negative_flip"]
 VAL_FIELDS = ["config", "ensemble", "row", "seed", "step", "mae", "rmse", "imae", "irmse"]
-ROW_ORDER = ["none", "mean_no_unsup", "mean", "median", "random", "mondi_no_beta", "mondi", "mondi_full_unsup"]
+ROW_ORDER = ["none", "mean_no_unsup", "mean", "median", "random", "mondi_no_beta", "mondi", "mondi_full_unsup",
+             "mondi_monitored"]
 ROW_NAMES = {"none": "unsupervised loss only", "mean_no_unsup": "mean, no unsupervised loss", "mean": "mean",
              "median": "median", "random": "random", "mondi_no_beta": "ours without β", "mondi": "ours",
-             "mondi_full_unsup": "ours, unsupervised terms at weight 1 (λ = 0)"}
+             "mondi_full_unsup": "ours, unsupervised terms at weight 1 (λ = 0)",
+             "mondi_monitored": "ours, monitor acting (λ = 3·10⁴)"}
 ENSEMBLES = ["unsupervised", "supervised", "heterogeneous"]
 TITLE, TEST_SET = "Native-scale tables", "the held-out test rooms"  # render's defaults
 

@@ -1,30 +1,36 @@
 #!/usr/bin/env bash
-# The same rows as tools/native_table.sh on a real RGB-D sequence: TUM RGB-D freiburg1_rpy (Kinect,
-# 640x480, motion-capture poses; Sturm et al., IROS 2012, CC BY 4.0), as shipped complete in the public
-# repository jmstark/gpu_odometry. The sequence is split by time into training, validation and test
-# frames; the student learns with PoseNet and the built-in teachers, and is tested on the later frames.
+# The same rows as tools/native_table.sh on a real RGB-D sequence from the TUM RGB-D benchmark (Kinect,
+# 640x480, motion-capture poses; Sturm et al., IROS 2012, CC BY 4.0), cloned from a public repository that
+# ships it whole:
+#   fr1_xyz  (default) the camera slides along its three axes over a desk, 798 frames; from leoneed03/GDR
+#   fr1_rpy  the camera turns about its three axes over a desk, 723 frames; from jmstark/gpu_odometry
+# The sequence is split by time into training, validation and test frames; the student learns with
+# PoseNet and the built-in teachers, and is tested on the later frames.
 #
-# Usage: tools/real_table.sh [--source URL_OR_GIT_DIR] [--out DIR] [--results DIR] [--ensembles "E..."]
-#                            [--rows "R..."] [--seeds "S..."] [--epochs N] [--skip_setup] [--prepare_only]
-#   --source:  where to clone the repository from (default https://github.com/jmstark/gpu_odometry);
-#              whatever the source, the checkout is pinned to its commit aec7c85
-#   --out:     working folder (default runs/real; never committed)
-#   --results: where runs.csv, congruence.csv, validation.csv and table.md go (default docs/results/real)
+# Usage: tools/real_table.sh [--sequence S] [--source URL_OR_GIT_DIR] [--out DIR] [--results DIR]
+#                            [--ensembles "E..."] [--rows "R..."] [--seeds "S..."] [--epochs N]
+#                            [--skip_setup] [--prepare_only]
+#   --sequence: fr1_xyz or fr1_rpy (default fr1_xyz)
+#   --source:  where to clone the sequence's repository from (default its GitHub address); whatever
+#              the source, the checkout is pinned to one commit per sequence
+#   --out:     working folder (default runs/real-SEQUENCE; never committed)
+#   --results: where runs.csv, congruence.csv, validation.csv and table.md go
+#              (default docs/results/real-SEQUENCE)
 #   --ensembles: classical (the four built-in teachers) and/or unsupervised (those and a KBNet trained
 #              here without ground truth) (default: both)
-#   --rows:    any of none mean median random mondi_no_beta mondi mean_no_unsup
-#                mondi_full_unsup (default: all but the diagnostic row mondi_full_unsup)
+#   --rows:    any of none mean median random mondi_no_beta mondi mean_no_unsup, and the diagnostic
+#              rows mondi_full_unsup and mondi_monitored (default: all but the diagnostic rows)
 #   --seeds:   student seeds (default "1 2 3")
-#   --epochs:  epochs of 56 steps (default 10; the reference schedule is scaled to it)
+#   --epochs:  epochs of about 60 steps (default 10; the reference schedule is scaled to it)
 #   --prepare_only: clone, split, import and run the classical teachers, then stop
 # docs/native-table.md describes both tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SOURCE=https://github.com/jmstark/gpu_odometry; PIN=aec7c853676c7d809d9fd89e728c3f54b725a63e
-OUT=runs/real; RESULTS=docs/results/real; ROWS="none mean median random mondi_no_beta mondi mean_no_unsup"
+SEQ=fr1_xyz; SOURCE=; OUT=; RESULTS=; ROWS="none mean median random mondi_no_beta mondi mean_no_unsup"
 SEEDS="1 2 3"; EPOCHS=10; SETUP=1; ENSEMBLES="classical unsupervised"; PREPARE_ONLY=0
 while (($#)); do
   case "$1" in
+    --sequence) SEQ="$2"; shift ;;
     --source) SOURCE="$2"; shift ;;
     --out) OUT="$2"; shift ;;
     --results) RESULTS="$2"; shift ;;
@@ -34,11 +40,21 @@ while (($#)); do
     --skip_setup) SETUP=0 ;;
     --ensembles) ENSEMBLES="$2"; shift ;;
     --prepare_only) PREPARE_ONLY=1 ;;
-    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "real_table.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
 done
+# Per sequence: the repository, its pinned commit, and the sequence's folder and image folders in it
+# (the lists name rgb/... and depth/..., which is where the script links them).
+case "$SEQ" in
+  fr1_xyz) URL=https://github.com/leoneed03/GDR; PIN=d6cdee259a3e5808df462d4233e57c3708a87cf3
+           DIR=test_siftgpu/data/rgbdoffice; RGB=rgb_original; DEPTH=depth_original ;;
+  fr1_rpy) URL=https://github.com/jmstark/gpu_odometry; PIN=aec7c853676c7d809d9fd89e728c3f54b725a63e
+           DIR=data; RGB=rgb; DEPTH=depth ;;
+  *) echo "real_table.sh: --sequence: unknown '$SEQ' (fr1_xyz or fr1_rpy)" >&2; exit 2 ;;
+esac
+SOURCE=${SOURCE:-$URL}; OUT=${OUT:-runs/real-$SEQ}; RESULTS=${RESULTS:-docs/results/real-$SEQ}
 for e in $ENSEMBLES; do
   [[ $e =~ ^(classical|unsupervised)$ ]] || { echo "real_table.sh: --ensembles: unknown '$e'" >&2; exit 2; }
 done
@@ -49,18 +65,26 @@ MONDI=build/mondi
 PY=/usr/bin/python3
 mkdir -p "$OUT" "$RESULTS"
 
-SRC=$OUT/gpu_odometry
+SRC=$OUT/repository
 if [[ ! -d $SRC/.git ]]; then
-  echo "== cloning $SOURCE (about 450 MB) -> $SRC"
+  echo "== cloning $SOURCE (about 500 MB) -> $SRC"
   rm -rf "$SRC"
   git clone -q --no-checkout "$SOURCE" "$SRC"
 fi
 if [[ ! -f $SRC/.checked_out ]]; then
-  git -C "$SRC" checkout -q "$PIN" -- data/rgb.txt data/depth.txt data/groundtruth.txt data/rgb data/depth
+  git -C "$SRC" checkout -q "$PIN" -- "$DIR/rgb.txt" "$DIR/depth.txt" "$DIR/groundtruth.txt" "$DIR/$RGB" "$DIR/$DEPTH"
   touch "$SRC/.checked_out"
 fi
+SEQ_DIR=$OUT/sequence
+if [[ ! -f $SEQ_DIR/.complete ]]; then
+  rm -rf "$SEQ_DIR"; mkdir -p "$SEQ_DIR"
+  top=$(cd "$SRC/$DIR" && pwd)
+  for f in rgb.txt depth.txt groundtruth.txt; do ln -s "$top/$f" "$SEQ_DIR/$f"; done
+  ln -s "$top/$RGB" "$SEQ_DIR/rgb"; ln -s "$top/$DEPTH" "$SEQ_DIR/depth"
+  touch "$SEQ_DIR/.complete"
+fi
 
-# Time split of the 723 frames (30 Hz, 24 s): the first 62% train, a gap, 5% validation, a gap, the last
+# Time split of the frames (30 Hz): the first 62% train, a gap, 5% validation, a gap, the last
 # 30% test. The gaps are wider than the triplet spacing, so no test or validation frame is a training
 # triplet's neighbour.
 DELTA=3; POINTS=1500; TPOINTS=500; CROP_H=224; CROP_W=288; BATCH=4
@@ -68,14 +92,14 @@ DELTA=3; POINTS=1500; TPOINTS=500; CROP_H=224; CROP_W=288; BATCH=4
 K=(--fx 517.3 --fy 516.5 --cx 318.6 --cy 255.3)
 if [[ ! -f $OUT/split/.complete ]]; then
   rm -rf "$OUT/split"
-  $PY tools/tum_time_split.py "$SRC/data" "$OUT/split" --train 0.62 --val 0.05 --gap 8
+  $PY tools/tum_time_split.py "$SEQ_DIR" "$OUT/split" --train 0.62 --val 0.05 --gap 8
   touch "$OUT/split/.complete"
 fi
 for part in train val test; do
   [[ -f $OUT/void_$part/.complete ]] && continue
   rm -rf "$OUT/void_$part"
   singles=all; [[ $part == train ]] && singles=none
-  $MONDI import-rgbd --input "$OUT/split/$part" --output "$OUT/void_$part" --format tum --sequence fr1_rpy_$part \
+  $MONDI import-rgbd --input "$OUT/split/$part" --output "$OUT/void_$part" --format tum --sequence ${SEQ}_$part \
     --delta $DELTA --n_points $POINTS --nested_points $TPOINTS --singles $singles "${K[@]}" --quiet
   touch "$OUT/void_$part/.complete"
 done
@@ -89,7 +113,7 @@ N_TRAIN=$(wc -l < "$TR/train_image_half.txt")
 STEPS=$(( EPOCHS * ((N_TRAIN + BATCH - 1) / BATCH) ))
 scale() { local e=$(( ($1 * EPOCHS + 25) / 50 )); ((e < 1)) && e=1; echo $e; }
 LR_SCHEDULE="$(scale 15) $(scale 20) $EPOCHS"; WARMUP_EPOCH=$(( $(scale 10) + 1 ))
-CONFIG="tum-fr1rpy-d${DELTA}-crop${CROP_H}x${CROP_W}-b${BATCH}-n${N_TRAIN}-e${EPOCHS}-p${POINTS}-t${TPOINTS}"
+CONFIG="tum-${SEQ//_/}-d${DELTA}-crop${CROP_H}x${CROP_W}-b${BATCH}-n${N_TRAIN}-e${EPOCHS}-p${POINTS}-t${TPOINTS}"
 
 TRAIN=(--train_image0_path $TR/train_image_half.txt --train_sparse_depth0_path $TR/train_sparse_depth_half.txt
   --train_intrinsics0_path $TR/train_intrinsics_half.txt --train_ground_truth0_path $TR/train_ground_truth_half.txt
@@ -137,6 +161,6 @@ for ens in $ENSEMBLES; do
   run_rows real_$ens "$(teacher_hash "${MAPS[@]}")"
   for t in "${TEACHERS[@]}"; do record_teacher "$t" "$TE/test_teacher_output-$t.txt"; done
 done
-$PY tools/native_table.py render --results "$RESULTS" --title "Real-sequence tables (TUM RGB-D fr1_rpy)" \
+$PY tools/native_table.py render --results "$RESULTS" --title "Real-sequence tables (TUM RGB-D $SEQ)" \
   --test_set "the test frames (the last 30% of the sequence, after a gap)"
 echo "table: $RESULTS/table.md"

@@ -9,7 +9,7 @@
 check_table_args() {  # $1: the script's name for messages; checks ROWS, SEEDS and EPOCHS
   local r s
   for r in $ROWS; do
-    [[ $r =~ ^(none|mean|median|random|mondi_no_beta|mondi|mean_no_unsup|mondi_full_unsup)$ ]] || { echo "$1: --rows: unknown '$r'" >&2; exit 2; }
+    [[ $r =~ ^(none|mean|median|random|mondi_no_beta|mondi|mean_no_unsup|mondi_full_unsup|mondi_monitored)$ ]] || { echo "$1: --rows: unknown '$r'" >&2; exit 2; }
   done
   for s in $SEEDS; do [[ $s =~ ^[0-9]+$ ]] || { echo "$1: --seeds: '$s' is not a seed" >&2; exit 2; }; done
   [[ $EPOCHS =~ ^[1-9][0-9]*$ ]] || { echo "$1: --epochs: '$EPOCHS' is not a positive integer" >&2; exit 2; }
@@ -22,6 +22,9 @@ row_flags() {  # the `mondi train` flags that make row $1
     # Not a row of the paper: ours with λ = 0, so Q = 1[d̄ > 0] and the unsupervised terms keep weight 1
     # everywhere, as in the mean row. It isolates selection from the loss's composition.
     mondi_full_unsup) echo --ensemble_method mondi --w_ensemble_temperature 0 ;;
+    # Not a row of the paper: ours with a λ at which the monitor acts on the native table's data (mean Q
+    # about 0.9; docs/native-table.md), and the warm-up's constant error scaled so that its Q stays 0.995.
+    mondi_monitored) echo --ensemble_method mondi --w_ensemble_temperature 3e4 --ensemble_warmup_error 1.67e-7 ;;
     *) echo --ensemble_method "$1" ;;
   esac
 }
