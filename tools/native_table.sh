@@ -8,8 +8,8 @@
 #   --out:       working folder: data, teacher maps, runs (default runs/native; never committed)
 #   --results:   where runs.csv, congruence.csv, validation.csv and table.md go (default docs/results/native)
 #   --ensembles: any of unsupervised supervised heterogeneous (default: all three, in that order)
-#   --rows:      any of none mean median random mondi_no_beta mondi mean_no_unsup
-#                mondi_full_unsup (default: all but the diagnostic row mondi_full_unsup)
+#   --rows:      any of none mean median random mondi_no_beta mondi mean_no_unsup, and the diagnostic
+#                rows mondi_full_unsup and mondi_monitored (default: all but the diagnostic rows)
 #   --seeds:     student seeds (default "1 2 3"); data and teachers are fixed
 #   --epochs:    student epochs of 60 steps (default 10; the reference's 50-epoch schedule is scaled to it)
 #   --teacher_epochs: epochs of the learned teachers (default 10, the same scaled schedule); teachers are
