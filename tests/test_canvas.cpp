@@ -1,5 +1,5 @@
 // The picture code: the bitmap font, the canvas, tick choice and colour bars, panel grids, the
-// training summary montage and its per-summary colour range, line charts and the CSV log reader.
+// training summary montage and its per-summary colour range, the evaluation montage, line charts and the CSV log reader.
 #include <doctest/doctest.h>
 
 #include <unistd.h>
@@ -16,6 +16,8 @@
 #include "engine/line_chart.h"
 #include "engine/montage.h"
 #include "train/log_plots.h"
+#include "train/eval/congruence.h"
+#include "train/eval/eval_montage.h"
 #include "train/summary_montage.h"
 
 using namespace mondi;
@@ -238,6 +240,88 @@ TEST_CASE("summary montage: one labelled panel per map of the batch, in a grid o
   train::summary_montage(m, &lay);
   CHECK(lay.panels.size() == 4);
   CHECK(lay.legends.size() == 2);
+}
+
+TEST_CASE("evaluation montage: one row per frame, closest teacher and beats-all panels, subsampling") {
+  constexpr int64_t H = 4, W = 6;
+  auto map = [](auto value) {  // value(x, y)
+    std::vector<float> v;
+    for (int64_t y = 0; y < H; ++y)
+      for (int64_t x = 0; x < W; ++x) v.push_back(float(value(x, y)));
+    return Tensor::from({H, W}, v);
+  };
+  eval::EvalFrame f;
+  f.name = "a";
+  f.image = Tensor::full({H, W, 3}, 128.0f);
+  f.sparse = map([](int64_t x, int64_t y) { return x == 1 && y == 1 ? 2.0 : 0.0; });
+  f.ground_truth = map([](int64_t x, int64_t y) { return x == 0 && y == 0 ? 0.0 : 2.0; });  // (0, 0) not counted
+  f.student = map([](int64_t, int64_t) { return 2.1; });
+  // Left half: teacher 0 is closest and beats the student; right half: teacher 1 is closest, the
+  // student beats both.
+  f.teachers = {map([](int64_t x, int64_t) { return x < 3 ? 2.05 : 3.0; }),
+                map([](int64_t x, int64_t) { return x < 3 ? 3.0 : 2.2; })};
+  eval::EvalFrame g = f;
+  g.name = "b";
+  eval::EvalMontageOptions opt;
+  opt.teacher_names = {"nearest", "geodesic"};
+  opt.range = eval::kVoidRange;
+  opt.title = "run";
+  MontageLayout lay;
+  const Image8 img = eval::eval_montage({f, g}, opt, &lay);
+  CHECK(lay.columns == 9);  // image, sparse, 2 teachers, student, gt, error, closest teacher, beats all
+  CHECK(lay.rows == 2);
+  REQUIRE(lay.panels.size() == 18);
+  for (const Rect& r : lay.panels) CHECK((r.w == W && r.h == H));
+  CHECK(lay.legends.size() == 4);  // depth bar, error bar, closest-teacher legend, beats-all legend
+  Canvas c{Image8(img)};
+  const Rect closest = lay.panels[7], beats = lay.panels[8];
+  CHECK(same(c.get(closest.x, closest.y), colors::kBlack));
+  CHECK(same(c.get(closest.x + 1, closest.y), colormap_turbo(0.25)));
+  CHECK(same(c.get(closest.x + 4, closest.y + 2), colormap_turbo(0.75)));
+  CHECK(same(c.get(beats.x, beats.y), colors::kBlack));
+  CHECK(same(c.get(beats.x + 1, beats.y), Rgb8{96, 96, 96}));
+  CHECK(same(c.get(beats.x + 4, beats.y + 3), colors::kWhite));
+  // The white share is congruence's beats-all share: the 12 right-half pixels of 23 counted.
+  CHECK(eval::congruence(f.student, f.teachers, f.ground_truth, opt.range).better_than_all ==
+        doctest::Approx(12.0 / 23.0));
+  CHECK(same(c.get(lay.panels[9].x, lay.panels[9].y), c.get(lay.panels[0].x, lay.panels[0].y)));  // row 2
+  CHECK(eval::eval_montage({f, g}, opt).px == img.px);
+
+  // Wider than max_panel_width: every second pixel, and the sparse point at (1, 1) is still drawn.
+  opt.max_panel_width = 4;
+  eval::eval_montage({f}, opt, &lay);
+  REQUIRE(lay.panels.size() == 9);
+  for (const Rect& r : lay.panels) CHECK((r.w == 3 && r.h == 2));
+  const Image8 small = eval::eval_montage({f}, opt, &lay);
+  Canvas cs{Image8(small)};
+  CHECK(!same(cs.get(lay.panels[1].x, lay.panels[1].y), Rgb8{48, 48, 48}));
+
+  // No teachers: no closest-teacher or beats-all panel.
+  eval::EvalFrame bare = f;
+  bare.teachers.clear();
+  opt.teacher_names.clear();
+  eval::eval_montage({bare}, opt, &lay);
+  CHECK(lay.panels.size() == 5);
+  CHECK(lay.legends.size() == 2);
+
+  // Bad input names the frame.
+  eval::EvalFrame wrong = bare;
+  wrong.student = Tensor::full({H, W + 1}, 1.0f);
+  CHECK(error_of([&] { eval::eval_montage({wrong}, opt); }).find("frame a: the student's depth") != std::string::npos);
+  opt.teacher_names = {"nearest"};
+  CHECK(error_of([&] { eval::eval_montage({bare}, opt); }).find("0 teacher maps for 1 teacher names") !=
+        std::string::npos);
+  CHECK(error_of([&] { eval::eval_montage({}, opt); }).find("no frames") != std::string::npos);
+}
+
+TEST_CASE("montage frames are spread evenly over the list") {
+  using V = std::vector<std::size_t>;
+  CHECK(eval::spread_frames(5, 3) == V{0, 2, 4});
+  CHECK(eval::spread_frames(10, 4) == V{0, 3, 6, 9});
+  CHECK(eval::spread_frames(40, 4) == V{0, 13, 26, 39});
+  CHECK(eval::spread_frames(2, 4) == V{0, 1});
+  CHECK(eval::spread_frames(7, 1) == V{0});
+  CHECK(eval::spread_frames(0, 3).empty());
 }
 
 TEST_CASE("teacher names from the list files") {

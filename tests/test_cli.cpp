@@ -49,8 +49,22 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
                              "_image_60.txt --sparse_depth_path " + te + "_sparse_depth_60.txt --intrinsics_path " +
                              te + "_intrinsics_60.txt --ground_truth_path " + te + "_ground_truth_60.txt" +
                              " --teacher_paths " + te + "_teacher_output_60-nearest.txt --error_map_path " +
-                             err.string() + " --output_csv " + csv.string());
+                             err.string() + " --output_csv " + csv.string() + " --montage " +
+                             (work() / "montage.png").string() + " --montage_frames 3");
   CHECK(out.find("MAE") != std::string::npos);
+  // The montage (train/eval/eval_montage.h): both test frames (3 asked for), one row each of 8 panels of
+  // the 64x96 frames: image, sparse, nearest, model, gt, error, closest teacher, beats all.
+  CHECK(out.find("montage of 2 frames") != std::string::npos);
+  const Image8 frames = read_png8((work() / "montage.png").string());
+  CHECK(frames.W >= 8 * 96);
+  CHECK(frames.H >= 2 * 64);
+  {
+    const Result r = run("eval --prediction_path " + te + "_teacher_output_60-nearest.txt --ground_truth_path " + te +
+                         "_ground_truth_60.txt --montage " + (work() / "m2.png").string());
+    CHECK(r.code == 2);
+    CHECK(r.out.find("--montage needs --checkpoint") != std::string::npos);
+    CHECK(!fs::exists(work() / "m2.png"));
+  }
   CHECK(out.find("congruence of") != std::string::npos);
   CHECK(count_lines(csv) == 3);  // header + 2 test images
   // Error maps: <error_map_path>/<run folder>-<checkpoint stem>/<frame>.png, the frame named after its

@@ -25,9 +25,11 @@
 #include "train/data/dataset.h"
 #include "train/data/path_list.h"
 #include "train/eval/congruence.h"
+#include "train/eval/eval_montage.h"
 #include "train/eval/evaluate_model.h"
 #include "train/eval/metrics.h"
 #include "train/eval/selection_histogram.h"
+#include "train/summary_montage.h"
 
 namespace {
 
@@ -61,7 +63,8 @@ const char* kDescription =
     "--teacher_paths adds a positive-congruence report: the fraction of pixels where the prediction beats\n"
     "every teacher, and per teacher the negative-flip rate (pixels the teacher gets within\n"
     "--congruence_tolerance relative error that the prediction does not). --selection_stats draws the\n"
-    "teacher-selection histogram over depth ranges of a trained run (the paper's Fig. 3).\n"
+    "teacher-selection histogram over depth ranges of a trained run (the paper's Fig. 3). --montage draws a few\n"
+    "of the frames, one row each, beside the teachers and the ground truth.\n"
     "Under mpirun -np P the --checkpoint inference is split over the processes; rank 0 writes everything.";
 
 struct EvalOptions {
@@ -70,6 +73,8 @@ struct EvalOptions {
   std::vector<std::string> teacher_lists;
   double congruence_tolerance = 0.05;
   std::string congruence_csv, selection_stats, selection_png, markdown_file, label, range, output_csv, error_map_dir;
+  std::string montage;
+  int montage_frames = 4;
   double min_depth = -1, max_depth = -1, gt_scale = 256, pred_scale = 256, error_map_max = 0.5;
 };
 
@@ -105,6 +110,12 @@ void add_flags(cli::Flags& f, EvalOptions& o) {
                &o.error_map_dir, "");
   f.add_double("--error_map_max", "error (metres) mapped to the top of the colour scale", &o.error_map_max, 0.5,
                cli::above(0, 1e4));
+  f.add_string("--montage",
+               "with --checkpoint: a PNG of --montage_frames frames spread over the list, one row each: image, sparse "
+               "points, every --teacher_paths teacher, the model, ground truth, |model - gt|, the teacher closest to "
+               "the ground truth and where the model beats every teacher (frames wider than 320 px are subsampled)",
+               &o.montage, "");
+  f.add_int("--montage_frames", "frames in --montage", &o.montage_frames, 4, cli::between(1, 64));
   f.add_string("--root", data::kRootFlagHelp, &o.root, "");
 }
 
@@ -116,7 +127,7 @@ class Report {
  public:
   Report(const EvalOptions& o, eval::EvalRange range) : o_(o), range_(range) {
     gt_ = data::read_path_list(o.ground_truth_list, o.root);
-    for (const auto* p : {&o.output_csv, &o.congruence_csv, &o.markdown_file})
+    for (const auto* p : {&o.output_csv, &o.congruence_csv, &o.markdown_file, &o.montage})
       if (!p->empty()) check_output_target(*p);
     gt_maps_.resize(gt_.size());
     if (!o.output_csv.empty())
@@ -255,6 +266,34 @@ class Report {
   std::set<std::string> used_folder_names_;
 };
 
+// --montage: the frames eval::spread_frames picks, with their teachers (eval_montage.h).
+void write_montage(const EvalOptions& o, const data::Dataset& ds, Report& report, const eval::ModelEvaluation& me) {
+  const data::PathList& gt = report.ground_truth_list();
+  const std::vector<std::string> names = data::frame_stems(gt.paths, "--ground_truth_path");
+  std::vector<data::PathList> teachers;
+  for (const auto& t : o.teacher_lists) teachers.push_back(data::read_path_list(t, o.root));
+  eval::EvalMontageOptions mo;
+  if (!o.teacher_lists.empty()) mo.teacher_names = train::teacher_names_from_lists(o.teacher_lists);
+  mo.range = report.range();
+  const fs::path ck(o.checkpoint);
+  mo.title = (ck.parent_path().filename().empty() ? "" : ck.parent_path().filename().string() + "/") +
+             ck.filename().string();
+  std::vector<eval::EvalFrame> frames;
+  for (std::size_t i : eval::spread_frames(gt.size(), std::size_t(o.montage_frames))) {
+    const data::Sample s = ds.load(int64_t(i));
+    eval::EvalFrame f;
+    f.name = names[i];
+    f.image = s.image;
+    f.sparse = s.sparse_depth;
+    f.student = me.predictions[i];
+    f.ground_truth = report.ground_truth(i);
+    for (const auto& t : teachers) f.teachers.push_back(read_map(t.paths[i], o.pred_scale));
+    frames.push_back(std::move(f));
+  }
+  write_png8(o.montage, eval::eval_montage(frames, mo));
+  std::printf("montage of %zu frames: %s\n", frames.size(), o.montage.c_str());
+}
+
 // Runs the checkpoint on the image, sparse-depth and intrinsics lists (split over the processes under
 // mpirun) and reports it on rank 0.
 void evaluate_checkpoint(const EvalOptions& o, Report& report) {
@@ -275,6 +314,7 @@ void evaluate_checkpoint(const EvalOptions& o, Report& report) {
   if (ProcessGroup::world().rank() != 0) return;
   for (size_t i = 0; i < me.predictions.size(); ++i)
     report.add_image(o.checkpoint, i, "", me.predictions[i], me.per_image[i]);
+  if (!o.montage.empty()) write_montage(o, ds, report, me);
   report.finish_source(o.checkpoint, o.checkpoint, me.summary);
 }
 
@@ -332,6 +372,7 @@ int run(const std::vector<std::string>& args) {
     if (o.prediction_lists.empty() && o.checkpoint.empty()) return 0;
   }
   if (o.ground_truth_list.empty()) throw mondi::cli::UsageError("--ground_truth_path is required (see --help)");
+  if (!o.montage.empty() && o.checkpoint.empty()) throw mondi::cli::UsageError("--montage needs --checkpoint (see --help)");
   if (o.prediction_lists.empty() == o.checkpoint.empty())
     throw std::invalid_argument("give either --prediction_path lists or --checkpoint with --image_path (see --help)");
   eval::EvalRange range = eval::parse_eval_range(o.range);
