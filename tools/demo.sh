@@ -89,7 +89,8 @@ for m in mondi mean none; do
   $MONDI eval --checkpoint "$OUT/$m/last.mondi" --image_path ${TE}_image_$POINTS.txt \
     --sparse_depth_path ${TE}_sparse_depth_$POINTS.txt --intrinsics_path ${TE}_intrinsics_$POINTS.txt \
     --ground_truth_path ${TE}_ground_truth_$POINTS.txt --range void --output_csv "$OUT/$m/test_metrics.csv" \
-    --teacher_paths "${TEST_TEACHERS[@]}" --append_markdown "$TABLE" --label "student, $m" | tee "$OUT/$m/test_eval.txt"
+    --teacher_paths "${TEST_TEACHERS[@]}" --append_markdown "$TABLE" --label "student, $m" \
+    --montage "$OUT/$m/test_montage.png" | tee "$OUT/$m/test_eval.txt"
 done
 for t in "${TEACHERS[@]}"; do
   $MONDI eval --prediction_path ${TE}_teacher_output_$POINTS-$t.txt --ground_truth_path ${TE}_ground_truth_$POINTS.txt \
@@ -99,4 +100,4 @@ $MONDI eval --selection_stats "$OUT/mondi/selection_stats.csv" --selection_histo
 echo
 cat "$TABLE"
 echo
-echo "summaries: $OUT/{mondi,mean,none}/summaries/step<N>.png  charts: $OUT/*/plots/  logs: $OUT/*/train_log.csv  table: $TABLE"
+echo "summaries: $OUT/{mondi,mean,none}/summaries/step<N>.png  test frames: $OUT/*/test_montage.png  charts: $OUT/*/plots/  logs: $OUT/*/train_log.csv  table: $TABLE"

@@ -32,7 +32,8 @@ row_flags() {  # the `mondi train` flags that make row $1
 # run_rows ENSEMBLE HASH: every (seed, row) of $SEEDS x $ROWS not yet in runs.csv. "none" does not use
 # the ensemble, so it is run once per configuration, under the name "any". Each run has its own folder
 # under $OUT/students/$CONFIG. The first "ours" run of an ensemble leaves its last training summary as
-# $RESULTS/montage-ENSEMBLE.png; later runs (other seeds, other configurations) do not replace it.
+# $RESULTS/montage-ENSEMBLE.png and its test-frame montage (`mondi eval --montage`) as
+# $RESULTS/montage-test-ENSEMBLE.png; later runs (other seeds, other configurations) do not replace them.
 run_rows() {
   local ens=$1 hash=$2 seed row key dir
   for seed in $SEEDS; do
@@ -46,12 +47,16 @@ run_rows() {
       $MONDI train "${STUDENT[@]}" $(row_flags "$row") --train_teacher_output0_paths "${TL[@]}" --seed "$seed" \
         --checkpoint_path "$dir"
       $MONDI eval --checkpoint "$dir/last.mondi" "${TEST[@]}" "${GT_EVAL[@]}" --teacher_paths "${TEST_TL[@]}" \
-        --output_csv "$dir/test_metrics.csv" --congruence_csv "$dir/test_congruence.csv" > "$dir/test_eval.txt"
+        --output_csv "$dir/test_metrics.csv" --congruence_csv "$dir/test_congruence.csv" \
+        --montage "$dir/test_montage.png" --montage_frames 3 > "$dir/test_eval.txt"
       $PY tools/native_table.py record --results "$RESULTS" --config "$CONFIG" --ensemble "$key" --row "$row" \
         --seed "$seed" --commit "$COMMIT" --teacher_hash "$([[ $key == any ]] && echo - || echo "$hash")" \
         --teachers "${TEACHERS[@]}" --run "$dir"
       if [[ $row == mondi && ! -f $RESULTS/montage-$ens.png ]]; then
         cp "$dir/summaries/step$STEPS.png" "$RESULTS/montage-$ens.png"
+      fi
+      if [[ $row == mondi && ! -f $RESULTS/montage-test-$ens.png ]]; then
+        cp "$dir/test_montage.png" "$RESULTS/montage-test-$ens.png"
       fi
     done
   done
