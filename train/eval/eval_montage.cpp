@@ -7,7 +7,6 @@
 
 #include "engine/canvas.h"
 #include "engine/colormap.h"
-#include "train/eval/congruence.h"
 
 namespace mondi::eval {
 
@@ -15,6 +14,7 @@ namespace {
 
 constexpr Rgb8 kNotBeaten{96, 96, 96};
 
+// The pixels congruence.h counts (its beats-all share is what the last panel shows).
 bool counted(double g, const EvalRange& r) { return g > 0 && g > r.min_depth && g < r.max_depth; }
 
 // Pixel (x, y) of the result is pixel (f·x, f·y) of t ([H][W] or [H][W][C]).
@@ -62,9 +62,10 @@ struct Checked {  // one frame's maps as [H][W]
   int64_t H = 0, W = 0;
   Tensor sparse, student, gt;
   std::vector<Tensor> teachers;
+  Tensor error, error_mask;  // metrics.h abs_error_map of the student
 };
 
-Checked check_frame(const EvalFrame& fr, std::size_t n_teachers) {
+Checked check_frame(const EvalFrame& fr, std::size_t n_teachers, const EvalRange& range) {
   const std::string who = "montage: frame " + fr.name + ": ";
   if (!fr.image.defined() || fr.image.rank() != 3 || fr.image.dim(2) != 3)
     throw std::invalid_argument(who + "the image is not [H][W][3]");
@@ -83,6 +84,7 @@ Checked check_frame(const EvalFrame& fr, std::size_t n_teachers) {
     throw std::invalid_argument(who + std::to_string(fr.teachers.size()) + " teacher maps for " +
                                 std::to_string(n_teachers) + " teacher names");
   for (std::size_t j = 0; j < n_teachers; ++j) c.teachers.push_back(map(fr.teachers[j], "teacher " + std::to_string(j)));
+  c.error = abs_error_map(c.student, c.gt, range, &c.error_mask);
   return c;
 }
 
@@ -101,15 +103,15 @@ Image8 eval_montage(const std::vector<EvalFrame>& frames, const EvalMontageOptio
   if (opt.max_panel_width < 1) throw std::invalid_argument("montage: max_panel_width must be >= 1");
   const std::size_t M = opt.teacher_names.size();
   std::vector<Checked> maps;
-  for (const EvalFrame& fr : frames) maps.push_back(check_frame(fr, M));
+  for (const EvalFrame& fr : frames) maps.push_back(check_frame(fr, M, opt.range));
 
   std::vector<const Tensor*> depths;
   std::vector<double> errors;
   for (const Checked& c : maps) {
     depths.push_back(&c.gt), depths.push_back(&c.student);
-    const std::vector<double> g = c.gt.to_vector(), s = c.student.to_vector();
-    for (std::size_t p = 0; p < g.size(); ++p)
-      if (counted(g[p], opt.range)) errors.push_back(std::abs(s[p] - g[p]));
+    const std::vector<double> e = c.error.to_vector(), k = c.error_mask.to_vector();
+    for (std::size_t p = 0; p < e.size(); ++p)
+      if (k[p] > 0) errors.push_back(e[p]);
   }
   const ValueRange dr = depth_color_range(depths, opt.range.min_depth, opt.range.max_depth);
   const double err_hi = errors.empty() ? 0.01 : std::max(percentile_of(errors, 0.98), 0.01);
@@ -135,15 +137,14 @@ Image8 eval_montage(const std::vector<EvalFrame>& frames, const EvalMontageOptio
                         depth(c.teachers[j])});
     panels.push_back({"student, " + mae_label(c.student, c.gt, opt.range), depth(c.student)});
     panels.push_back({"ground truth", depth(c.gt)});
-    Tensor mask;
-    const Tensor err = abs_error_map(c.student, c.gt, opt.range, &mask);
-    const Tensor shown_mask = subsample(mask, f);
-    panels.push_back({"|student - gt|", value_image(subsample(err, f), 0.0, err_hi, &shown_mask, 1)});
+    const Tensor shown_mask = subsample(c.error_mask, f);
+    panels.push_back({"|student - gt|", value_image(subsample(c.error, f), 0.0, err_hi, &shown_mask, 1)});
     if (M == 0) continue;
     const std::vector<double> g = c.gt.to_vector(), s = c.student.to_vector();
     std::vector<std::vector<double>> t;
     for (const Tensor& tj : c.teachers) t.push_back(tj.to_vector());
     std::vector<int> closest(g.size(), -1), beats(g.size(), -1);
+    int64_t n_counted = 0, n_beats = 0;
     for (std::size_t p = 0; p < g.size(); ++p) {
       if (!counted(g[p], opt.range)) continue;
       const double es = std::abs(s[p] - g[p]);
@@ -156,11 +157,12 @@ Image8 eval_montage(const std::vector<EvalFrame>& frames, const EvalMontageOptio
       }
       if (closest[p] < 0) closest[p] = 0;  // every teacher's error is NaN: the lowest j
       beats[p] = all ? 1 : 0;
+      ++n_counted, n_beats += all;
     }
     panels.push_back({"closest teacher to gt", category_image(closest, c.H, c.W, f, teacher_colors)});
-    const Congruence cg = congruence(c.student, c.teachers, c.gt, opt.range);
     char share[64];
-    std::snprintf(share, sizeof share, "student beats all: %.1f%%", 100.0 * cg.better_than_all);
+    std::snprintf(share, sizeof share, "student beats all: %.1f%%",
+                  n_counted ? 100.0 * double(n_beats) / double(n_counted) : 0.0);
     panels.push_back({share, category_image(beats, c.H, c.W, f, {kNotBeaten, colors::kWhite})});
   }
 
