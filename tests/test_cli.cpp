@@ -55,6 +55,7 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   // The montage (train/eval/eval_montage.h): both test frames (3 asked for), one row each of 8 panels of
   // the 64x96 frames: image, sparse, nearest, model, gt, error, closest teacher, beats all.
   CHECK(out.find("montage of 2 frames") != std::string::npos);
+  CHECK(out.find("montage of 2 frames") > out.find("(std over images)"));  // the metrics table stays whole
   const Image8 frames = read_png8((work() / "montage.png").string());
   CHECK(frames.W >= 8 * 96);
   CHECK(frames.H >= 2 * 64);

@@ -314,8 +314,9 @@ void evaluate_checkpoint(const EvalOptions& o, Report& report) {
   if (ProcessGroup::world().rank() != 0) return;
   for (size_t i = 0; i < me.predictions.size(); ++i)
     report.add_image(o.checkpoint, i, "", me.predictions[i], me.per_image[i]);
-  if (!o.montage.empty()) write_montage(o, ds, report, me);
   report.finish_source(o.checkpoint, o.checkpoint, me.summary);
+  // After the summary and the congruence, so that the metrics table stays in one piece.
+  if (!o.montage.empty()) write_montage(o, ds, report, me);
 }
 
 // Scores one list of prediction maps against the ground truth.

@@ -72,9 +72,11 @@ def parse_eval(path, teachers):
     head = next((i for i, l in enumerate(lines) if l.startswith("prediction list")), None)
     if head is None or head + 1 >= len(lines):
         fail(f"{path}: no metrics table (is this `mondi eval` output?)")
-    parts = lines[head + 1].split()
-    if len(parts) < 6:
-        fail(f"{path}: cannot read the metrics line '{lines[head + 1]}'")
+    # The summary row: the first after the header that is not a note (such as "error maps of ...").
+    row = next((l for l in lines[head + 1:] if len(l.split()) >= 6 and l.split()[-5].isdigit()), None)
+    if row is None:
+        fail(f"{path}: cannot read the metrics line after '{lines[head]}'")
+    parts = row.split()
     out = {"n_images": parts[-5], "mae": parts[-4], "rmse": parts[-3], "imae": parts[-2], "irmse": parts[-1]}
     cong = []
     m = re.search(r"beats every teacher on ([0-9.]+)%, right on ([0-9.]+)%", text)
@@ -263,8 +265,10 @@ def cmd_selftest(a):
         rd = os.path.join(a.work, f"run{seed}")
         os.makedirs(rd)
         with open(os.path.join(rd, "test_eval.txt"), "w") as out:
+            # Seed 1 also writes error maps, whose note lands inside the metrics table.
+            extra = ["--error_map_path", os.path.join(rd, "errors")] if seed == 1 else []
             run("eval", "--prediction_path", pred, "--ground_truth_path", f"{te}_ground_truth_40.txt", "--range",
-                "void", "--teacher_paths", *teachers, "--output_csv", os.path.join(rd, "m.csv"), stdout=out)
+                "void", "--teacher_paths", *teachers, "--output_csv", os.path.join(rd, "m.csv"), *extra, stdout=out)
         ns = argparse.Namespace(results=res, config="selftest", ensemble="e", row="mean", seed=seed, commit="x",
                                 teacher_hash="h", teachers=["nearest", "harmonic"], run=rd)
         if cmd_has(ns) != 1:
