@@ -181,6 +181,14 @@ TEST_CASE("bad input: messages name the flag or file, exit codes are non-zero, c
             "--train_intrinsics0_path c");
     CHECK(r.code != 0);
     CHECK(r.out.find("--ensemble_view_combine") != std::string::npos);
+    CHECK(default_of(v, "--adam_betas") == "0.9 0.999");
+    for (const char* betas : {"0.9", "0.9 0.999 0.5", "0.9 1"}) {
+      r = run("train --adam_betas " + std::string(betas) + " --checkpoint_path x --train_image0_path a "
+              "--train_sparse_depth0_path b --train_intrinsics0_path c");
+      INFO(betas << ": " << r.out);
+      CHECK(r.code != 0);
+      CHECK(r.out.find("--adam_betas") != std::string::npos);
+    }
   }
   SUBCASE("missing list file") {
     const fs::path out = work() / "run_missing";

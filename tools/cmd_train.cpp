@@ -79,7 +79,7 @@ struct Unbound {
   data::DatasetConfig val;
   std::vector<int> backprojection_levels;  // 0-based on the command line
   std::vector<std::string> supervision;
-  std::vector<double> lr_depth, lr_pose, aug_probs;
+  std::vector<double> lr_depth, lr_pose, aug_probs, adam_betas;
   std::vector<int> sched_depth, sched_pose, aug_sched;
   std::vector<double> remove_points, brightness, contrast, saturation;
   bool no_augmentation = false;
@@ -158,6 +158,8 @@ void add_schedule_flags(cli::Flags& f, train::TrainConfig& c, Unbound& u) {
              cli::between(1, 1e6));
   f.add_double("--w_weight_decay_depth", "Adam weight decay of the depth net", &c.weight_decay_depth, 0, cli::between(0, 1));
   f.add_double("--w_weight_decay_pose", "Adam weight decay of the pose net", &c.weight_decay_pose, 0, cli::between(0, 1));
+  f.add_doubles("--adam_betas", "Adam's beta1 beta2, both nets (the reference: PyTorch's defaults)", &u.adam_betas,
+                {c.adam_beta1, c.adam_beta2}, cli::between(0, 0.999999));
 }
 
 void add_augmentation_flags(cli::Flags& f, train::TrainConfig& c, Unbound& u) {
@@ -296,6 +298,9 @@ void finish_config(const cli::Flags& f, train::TrainConfig& c, const Unbound& u)
                   : train::PiecewiseSchedule(u.lr_pose, u.sched_pose.empty() ? u.sched_depth : u.sched_pose,
                                              "--learning_rates_pose/--learning_schedule_pose");
   c.aug_prob = train::PiecewiseSchedule(u.aug_probs, u.aug_sched, "--augmentation_probabilities/--augmentation_schedule");
+  if (u.adam_betas.size() != 2)
+    throw mondi::cli::UsageError("--adam_betas: expected two values BETA1 BETA2, got " + std::to_string(u.adam_betas.size()));
+  c.adam_beta1 = u.adam_betas[0], c.adam_beta2 = u.adam_betas[1];
 
   data::AugmentConfig& a = c.augment;
   if (!f.was_set("--augmentation_random_swap")) a.random_swap = u.dataset == "kitti" && c.train_data.stream1.has_value();

@@ -36,6 +36,7 @@ struct TrainConfig {
   PiecewiseSchedule lr_pose{{5e-4, 2e-4, 5e-5}, {15, 20, 50}, "--learning_rates_pose"};
   PiecewiseSchedule aug_prob{{1.0}, {-1}, "--augmentation_probabilities"};
   double weight_decay_depth = 0, weight_decay_pose = 0;
+  double adam_beta1 = 0.9, adam_beta2 = 0.999;  // both nets' Adam (the reference: PyTorch's defaults)
   int64_t max_steps = -1;  // stop early (tests, quick runs); −1 = run the whole schedule
 
   std::string checkpoint_path;  // output folder (required)

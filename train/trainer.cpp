@@ -81,10 +81,10 @@ Trainer::Trainer(TrainConfig cfg) : cfg_(std::move(cfg)) {
   if (cfg_.val_data) val_ds_ = std::make_unique<data::Dataset>(*cfg_.val_data);
 
   depth_ = std::make_unique<model::DepthNet>(cfg_.depth_net, cfg_.seed);
-  opt_depth_ = std::make_unique<Adam>(depth_->params(), AdamConfig{0.9, 0.999, 1e-8, cfg_.weight_decay_depth});
+  opt_depth_ = std::make_unique<Adam>(depth_->params(), AdamConfig{cfg_.adam_beta1, cfg_.adam_beta2, 1e-8, cfg_.weight_decay_depth});
   if (cfg_.monocular && !cfg_.use_given_pose) {
     pose_ = std::make_unique<model::PoseNet>(cfg_.pose_net, cfg_.seed + 1);
-    opt_pose_ = std::make_unique<Adam>(pose_->params(), AdamConfig{0.9, 0.999, 1e-8, cfg_.weight_decay_pose});
+    opt_pose_ = std::make_unique<Adam>(pose_->params(), AdamConfig{cfg_.adam_beta1, cfg_.adam_beta2, 1e-8, cfg_.weight_decay_pose});
   }
   wins_.assign(train_ds_->n_teachers(), 0);
   depth_bin_wins_.assign(size_t(kDepthBins) * train_ds_->n_teachers(), 0);
