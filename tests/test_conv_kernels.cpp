@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -162,6 +163,32 @@ TEST_CASE("Winograd F(2x2, 3x3) passes match the reference, exactly on small int
   const ConvGeom g = geom(2, 37, 41, 33, 40, 3, 1, 1, 1);
   compare_fast_ref(g, false, 11, wino);
   check_thread_independence(g, wino);
+}
+
+// The 2×2 kernels of conv2d_upsampled's output phases (padding 1, an (h+1)×(w+1) output), and padding 0.
+TEST_CASE("Winograd F(2x2, 2x2) passes match the reference, exactly on small integers, for any thread count") {
+  const ConvPath wino{[](const ConvGeom& g, const float* x, const float* w,
+                         float* y) { detail::conv2d_forward_winograd(g, x, w, y, {}); },
+                      detail::conv2d_backward_weights_winograd, detail::conv2d_backward_data_winograd};
+  const ConvGeom cases[] = {geom(1, 1, 1, 1, 1, 2, 1, 1, 1),   geom(1, 5, 4, 3, 2, 2, 1, 1, 1),
+                            geom(2, 7, 9, 17, 5, 2, 1, 1, 1),  geom(1, 6, 11, 16, 33, 2, 1, 0, 1),
+                            geom(1, 14, 18, 40, 48, 2, 1, 1, 1), geom(3, 9, 8, 33, 31, 2, 1, 0, 1)};
+  std::vector<ConvGeom> all(std::begin(cases), std::end(cases));
+  for (const ConvGeom& g : shapes())
+    if (g.KH == 2 && detail::winograd_accepts(g)) all.push_back(g);
+  CHECK(all.size() >= std::size(cases) + 3);
+  uint64_t seed = 7500;
+  for (const ConvGeom& g : all) {
+    REQUIRE(detail::winograd_accepts(g));
+    compare_fast_ref(g, false, seed += 10, wino);
+    compare_fast_ref(g, true, seed += 10, wino);
+  }
+  const ConvGeom g = geom(2, 37, 41, 33, 40, 2, 1, 1, 1);
+  compare_fast_ref(g, false, 13, wino);
+  check_thread_independence(g, wino);
+  // The dispatch takes the phases of a large enough up convolution here.
+  CHECK(detail::use_winograd(geom(1, 56, 72, 128, 128, 2, 1, 1, 1), detail::Pass::Forward));
+  CHECK_FALSE(detail::use_winograd(geom(1, 56, 72, 128, 128, 2, 2, 1, 1), detail::Pass::Forward));
 }
 
 TEST_CASE("tap-column passes match the reference, exactly on small integers") {

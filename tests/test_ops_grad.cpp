@@ -149,8 +149,10 @@ TEST_CASE("conv2d_upsampled in float (fast kernels) matches the float64 referenc
   struct Case {
     int N, h, w, Cin, Cout;
   };
-  // Few output channels (tap-column path), many (direct path), odd sizes.
-  for (const Case c : {Case{1, 9, 11, 6, 12}, Case{2, 5, 7, 16, 40}, Case{1, 12, 16, 24, 24}, Case{1, 3, 2, 33, 7}}) {
+  // Few output channels (tap-column path), many (direct path), odd sizes, and phases large enough for
+  // Winograd F(2x2, 2x2) in all three passes.
+  for (const Case c : {Case{1, 9, 11, 6, 12}, Case{2, 5, 7, 16, 40}, Case{1, 12, 16, 24, 24}, Case{1, 3, 2, 33, 7},
+                       Case{1, 90, 90, 32, 33}}) {
     INFO("x " << c.N << "x" << c.h << "x" << c.w << "x" << c.Cin << " -> " << c.Cout);
     const Tensor x = random_tensor({c.N, c.h, c.w, c.Cin}, 400 + c.Cout), w = random_tensor({3, 3, c.Cin, c.Cout}, 500 + c.Cin);
     const Tensor probe = random_tensor({c.N, 2 * c.h, 2 * c.w, c.Cout}, 600);

@@ -77,7 +77,8 @@ inline constexpr ConvCase kConvCases[] = {
     // ... with 12 output channels (dy in tiles of 8 and 4 rows), kernel rows of 192 and of 36 floats
     {"", 2, 9, 11, 64, 12, 3, 3, 1, 1, 1, kKernelTest},
     {"", 1, 6, 40, 12, 12, 3, 3, 1, 1, 1, kKernelTest},
-    // 2x2 with padding 1: the output phases of conv2d_upsampled (tap columns for few channels, else direct)
+    // 2x2 with padding 1: the output phases of conv2d_upsampled (tap columns for few channels, else direct, or
+    // Winograd F(2x2, 2x2) once large enough)
     {"", 1, 9, 11, 6, 12, 2, 2, 1, 1, 1, kKernelTest},
     {"", 2, 5, 7, 16, 40, 2, 2, 1, 1, 1, kKernelTest},
     {"", 1, 12, 16, 64, 12, 2, 2, 1, 1, 1, kKernelTest},
