@@ -181,10 +181,11 @@ Var conv2d(const Var& x, const Var& w, Conv2dArgs args) {
   return out;
 }
 
-// y = φ(up₂(x) ⋆ w) by output phases (kernels/conv2d_upsampled.h): phase p = 2a + b is the 2×2, pad-1
-// convolution of x with w_p, scattered to the outputs (2i + a, 2j + b). Backward: g = dy ⊙ φ'(y), gathered
-// per phase into g_p; dx += Σ_p g_p ⋆ᵀ w_p, and dw += Aᵀ(Σ_p xᵀ ⋆ g_p) with A the phase-weight map.
-// Inside a SampleScope the phase weight gradients are formed per sample and summed in the fixed tree.
+// y = φ(up₂(x) ⋆ w) by output phases (kernels/conv2d_upsampled.h), stacked: the 2×2, pad-1 convolution of
+// x with ws (the four phase kernels side by side in 4·Cout output channels), scattered to the outputs
+// (2i + a, 2j + b). Backward: g = dy ⊙ φ'(y), gathered into the stacked layout gs; dx += gs ⋆ᵀ ws, and
+// dw += Aᵀ(xᵀ ⋆ gs) with A the stacked-weight map. Inside a SampleScope the stacked weight gradient is formed
+// per sample and summed in the fixed tree.
 Var conv2d_upsampled(const Var& x, const Var& w, ConvActivation act) {
   check_rank(x.value(), 4, "conv2d_upsampled input (NHWC)");
   check_rank(w.value(), 4, "conv2d_upsampled weight (HWIO)");
@@ -193,87 +194,77 @@ Var conv2d_upsampled(const Var& x, const Var& w, ConvActivation act) {
     throw std::invalid_argument("conv2d_upsampled: weight " + shape_str(w.shape()) + " must be [3][3][" +
                                 std::to_string(x.dim(3)) + "][Cout] for input " + shape_str(x.shape()));
   check_activation(act, "conv2d_upsampled");
-  kernels::ConvGeom g;  // one phase: a 2×2 convolution of x with padding 1, (h+1)×(w+1) outputs
-  g.N = int(x.dim(0)), g.H = int(x.dim(1)), g.W = int(x.dim(2)), g.Cin = int(x.dim(3)), g.Cout = int(w.dim(3));
-  g.KH = g.KW = 2, g.stride = 1, g.pad = 1;
-  if (g.N < 1 || g.H < 1 || g.W < 1 || g.Cin < 1 || g.Cout < 1)
+  const int N = int(x.dim(0)), h = int(x.dim(1)), wd = int(x.dim(2)), Cin = int(x.dim(3)), Cout = int(w.dim(3));
+  if (N < 1 || h < 1 || wd < 1 || Cin < 1 || Cout < 1)
     throw std::invalid_argument("conv2d_upsampled: empty input " + shape_str(x.shape()) + " or weight " +
                                 shape_str(w.shape()));
-  const int N = g.N, h = g.H, wd = g.W, Cin = g.Cin, Cout = g.Cout;
+  kernels::ConvGeom g;  // the stacked phases: a 2×2 convolution of x with padding 1, (h+1)×(w+1)×4·Cout outputs
+  g.N = N, g.H = h, g.W = wd, g.Cin = Cin, g.Cout = 4 * Cout;
+  g.KH = g.KW = 2, g.stride = 1, g.pad = 1;
   const char* detail = op_profiling() ? profile_intern(std::to_string(N) + "x" + std::to_string(h) + "x" +
                                                        std::to_string(wd) + " " + std::to_string(Cin) + ">" +
                                                        std::to_string(Cout) + " up2")
                                       : nullptr;
-  const double flops = 2 * 4 * g.macs();
+  const double flops = 2 * g.macs();
   const ProfileScope prof("conv3x3_up2.forward", ProfilePhase::Forward, flops, detail);
   const DType dt = x.dtype();
-  Tensor wp = Tensor::empty({4, 2, 2, Cin, Cout}, dt), y = Tensor::empty({N, 2 * h, 2 * wd, Cout}, dt);
+  Tensor ws = Tensor::empty({2, 2, Cin, 4 * Cout}, dt), y = Tensor::empty({N, 2 * h, 2 * wd, Cout}, dt);
   run_kernel(dt, [&](auto t, auto fast) {
     using T = decltype(t);
-    Tensor yp = Tensor::empty({N, h + 1, wd + 1, Cout}, dt);
-    kernels::upsampled_phase_weights(Cin, Cout, w.value().data<T>(), wp.data<T>());
-    for (int p = 0; p < 4; ++p) {
-      const T* wpp = wp.data<T>() + p * g.w_size();
-      if constexpr (fast) {
-        kernels::conv2d_forward(g, x.value().data<T>(), wpp, yp.data<T>(), act);
-      } else {
-        kernels::conv2d_forward_ref(g, x.value().data<T>(), wpp, yp.data<T>());
-        kernels::apply_epilogue_ref(act, yp.data<T>(), yp.numel());
-      }
-      kernels::upsampled_phase_scatter(N, h, wd, Cout, p / 2, p % 2, yp.data<T>(), y.data<T>());
+    Tensor ys = Tensor::empty({N, h + 1, wd + 1, 4 * Cout}, dt);
+    kernels::upsampled_stacked_weights(Cin, Cout, w.value().data<T>(), ws.data<T>());
+    if constexpr (fast) {
+      kernels::conv2d_forward(g, x.value().data<T>(), ws.data<T>(), ys.data<T>(), act);
+    } else {
+      kernels::conv2d_forward_ref(g, x.value().data<T>(), ws.data<T>(), ys.data<T>());
+      kernels::apply_epilogue_ref(act, ys.data<T>(), ys.numel());
     }
+    kernels::upsampled_scatter(N, h, wd, Cout, ys.data<T>(), y.data<T>());
   });
   const std::optional<SampleBatch> scope = conv_sample_scope(N, "conv2d_upsampled");
-  Var out = record_op(op_name(true, act), y, {x, w}, [x, w, g, wp, y, act, scope, detail, flops](const Tensor& gy_out) {
+  Var out = record_op(op_name(true, act), y, {x, w}, [x, w, g, ws, y, act, scope, detail, flops](const Tensor& gy_out) {
     const Tensor gy = activation_masked(gy_out, y, act);
-    const int N = g.N, h = g.H, wd = g.W, Cout = g.Cout;
-    const int64_t len = 4 * g.w_size();  // the four phases' weight gradients
+    const int N = g.N, h = g.H, wd = g.W, Cout = g.Cout / 4;
+    const int64_t len = g.w_size();
     const int64_t one_x = g.x_size() / N, one_y = g.y_size() / N;
     run_kernel(gy.dtype(), [&](auto t, auto fast) {
       using T = decltype(t);
-      const T *px = x.value().data<T>(), *pwp = wp.data<T>();
-      Tensor gp_t = Tensor::empty({N, h + 1, wd + 1, Cout}, gy.dtype());
-      T* gp = gp_t.data<T>();
-      // Phase weight gradients: [N][4][2][2][Cin][Cout] per sample inside a sample scope, else [4][2][2][Cin][Cout].
-      Tensor dwp_t;
-      if (w.requires_grad()) dwp_t = Tensor::zeros({scope ? N : 1, len}, gy.dtype());
-      // A first gradient for x is written by phase 0, not added to zeros (as in conv2d).
-      bool fresh = false;
-      T* dx = nullptr;
-      if (x.requires_grad()) {
-        if constexpr (fast) dx = x.grad_for_write(fresh).template data<T>();
-        else dx = x.grad().template data<T>();
-      }
-      for (int p = 0; p < 4; ++p) {
-        kernels::upsampled_phase_gather(N, h, wd, Cout, p / 2, p % 2, gy.data<T>(), gp);
-        if (dwp_t.defined()) {
-          const ProfileScope prof("conv3x3_up2.backward_weights", ProfilePhase::Backward, flops / 4, detail);
-          T* dwp = dwp_t.data<T>() + p * g.w_size();
-          kernels::ConvGeom one = g;
-          if (scope) one.N = 1;
-          for (int k = 0; k < (scope ? N : 1); ++k) {
-            const T* xk = px + k * one_x;
-            const T* gk = gp + k * one_y;
-            if constexpr (fast) kernels::conv2d_backward_weights(one, xk, gk, dwp + k * len);
-            else kernels::conv2d_backward_weights_ref(one, xk, gk, dwp + k * len);
-          }
+      const T *px = x.value().data<T>(), *pws = ws.data<T>();
+      Tensor gs_t = Tensor::empty({N, h + 1, wd + 1, 4 * Cout}, gy.dtype());
+      T* gs = gs_t.data<T>();
+      kernels::upsampled_gather(N, h, wd, Cout, gy.data<T>(), gs);
+      if (w.requires_grad()) {
+        const ProfileScope prof("conv3x3_up2.backward_weights", ProfilePhase::Backward, flops, detail);
+        // The stacked weight gradient: [N][2][2][Cin][4·Cout] per sample inside a sample scope, else one.
+        Tensor dws_t = Tensor::zeros({scope ? N : 1, len}, gy.dtype());
+        T* dws = dws_t.data<T>();
+        kernels::ConvGeom one = g;
+        if (scope) one.N = 1;
+        for (int k = 0; k < (scope ? N : 1); ++k) {
+          const T* xk = px + k * one_x;
+          const T* gk = gs + k * one_y;
+          if constexpr (fast) kernels::conv2d_backward_weights(one, xk, gk, dws + k * len);
+          else kernels::conv2d_backward_weights_ref(one, xk, gk, dws + k * len);
         }
-        if (dx) {
-          const ProfileScope prof("conv3x3_up2.backward_data", ProfilePhase::Backward, flops / 4, detail);
-          if constexpr (fast) kernels::conv2d_backward_data(g, gp, pwp + p * g.w_size(), dx, p > 0 || !fresh);
-          else kernels::conv2d_backward_data_ref(g, gp, pwp + p * g.w_size(), dx);
-        }
-      }
-      if (dwp_t.defined()) {
-        const ProfileScope prof("conv3x3_up2.backward_weights", ProfilePhase::Backward, 0, detail);
         Tensor total_t;
-        const T* total = dwp_t.data<T>();
+        const T* total = dws;
         if (scope) {
           total_t = Tensor::empty({len}, gy.dtype());
-          sum_over_samples(*scope, dwp_t.data<T>(), len, total_t.data<T>());
+          sum_over_samples(*scope, dws, len, total_t.data<T>());
           total = total_t.data<T>();
         }
-        kernels::upsampled_phase_weights_adjoint(g.Cin, Cout, total, w.grad().data<T>());
+        kernels::upsampled_stacked_weights_adjoint(g.Cin, Cout, total, w.grad().data<T>());
+      }
+      if (x.requires_grad()) {
+        const ProfileScope prof("conv3x3_up2.backward_data", ProfilePhase::Backward, flops, detail);
+        if constexpr (fast) {
+          // A first gradient for x is written, not added to zeros (as in conv2d).
+          bool fresh = false;
+          T* dx = x.grad_for_write(fresh).template data<T>();
+          kernels::conv2d_backward_data(g, gs, pws, dx, !fresh);
+        } else {
+          kernels::conv2d_backward_data_ref(g, gs, pws, x.grad().template data<T>());
+        }
       }
     });
   });

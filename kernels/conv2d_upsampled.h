@@ -11,22 +11,24 @@
 //   w_ab[ty][tx] = Σ_{ky ∈ R(a, ty)} Σ_{kx ∈ R(b, tx)} w[ky][kx],
 //   R(0, 0) = {0},  R(0, 1) = {1, 2},  R(1, 0) = {0, 1},  R(1, 1) = {2}.
 //
-// 4 phases × 4 taps are 16 multiply-adds per 4 outputs and input channel, against 36 for the upsampled
-// map. The gradients follow from the same decomposition:
-//   dx = Σ_ab  dy_ab ⋆ᵀ w_ab,     dw[ky][kx] = Σ_{ab, ty ∋ ky, tx ∋ kx}  dw_ab[ty][tx],  dw_ab = xᵀ ⋆ dy_ab,
-// with dy_ab the phase's outputs of dy laid out as the 2×2 convolution's (h+1)×(w+1) output (zero on the
-// row and column no output of the phase maps to).
+// All four phases read the same 2×2 windows of x, so they run as one 2×2 convolution with the phases stacked
+// along its output channels, ws[ty][tx][ci][p·Cout + co] = w_p[ty][tx][ci][co] (p = 2a + b): one pass over x,
+// and a GEMM 4·Cout wide. Its (h+1)×(w+1) output holds phase p's outputs in channels [p·Cout, (p+1)·Cout),
+// at (i + a, j + b). 4 phases × 4 taps are 16 multiply-adds per 4 outputs and input channel, against 36 for
+// the upsampled map. The gradients follow from the same decomposition:
+//   dx = dys ⋆ᵀ ws,   dw[ky][kx] = Σ_{p, ty ∋ ky, tx ∋ kx} dws[ty][tx][·][p·Cout + ·],   dws = xᵀ ⋆ dys,
+// with dys the stacked layout of dy (zero on the row and column to which no output of a phase maps).
 #include <cstdint>
 
 namespace mondi::kernels {
 
-// wp [4][2][2][Cin][Cout] (phase p = 2a + b) from w [3][3][Cin][Cout].
-template <class T> void upsampled_phase_weights(int Cin, int Cout, const T* w, T* wp);
-// dw [3][3][Cin][Cout] += the adjoint of upsampled_phase_weights applied to dwp [4][2][2][Cin][Cout].
-template <class T> void upsampled_phase_weights_adjoint(int Cin, int Cout, const T* dwp, T* dw);
-// y[n, 2i + a, 2j + b, :] = yp[n, i + a, j + b, :] for the phase's outputs; yp is [N][h+1][w+1][C].
-template <class T> void upsampled_phase_scatter(int N, int h, int w, int C, int a, int b, const T* yp, T* y);
-// dyp[n, i + a, j + b, :] = dy[n, 2i + a, 2j + b, :], and zero on the phase's unused row and column.
-template <class T> void upsampled_phase_gather(int N, int h, int w, int C, int a, int b, const T* dy, T* dyp);
+// ws [2][2][Cin][4·Cout] from w [3][3][Cin][Cout].
+template <class T> void upsampled_stacked_weights(int Cin, int Cout, const T* w, T* ws);
+// dw [3][3][Cin][Cout] += the adjoint of upsampled_stacked_weights applied to dws [2][2][Cin][4·Cout].
+template <class T> void upsampled_stacked_weights_adjoint(int Cin, int Cout, const T* dws, T* dw);
+// y[n, 2i + a, 2j + b, c] = ys[n, i + a, j + b, (2a + b)·C + c]; ys is [N][h+1][w+1][4·C].
+template <class T> void upsampled_scatter(int N, int h, int w, int C, const T* ys, T* y);
+// ys[n, i + a, j + b, (2a + b)·C + c] = dy[n, 2i + a, 2j + b, c], and zero where i or j leaves [0, h) × [0, w).
+template <class T> void upsampled_gather(int N, int h, int w, int C, const T* dy, T* ys);
 
 }  // namespace mondi::kernels
