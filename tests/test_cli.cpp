@@ -74,6 +74,7 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   REQUIRE(gt.size() == 2);
   CHECK(out.find("error maps of " + (run_dir / "last.mondi").string() + " -> " + (err / "run_void-last").string()) !=
         std::string::npos);
+  CHECK(out.find("error maps of ") > out.find("(std over images)"));  // after the metrics table
   fs::create_directories(work() / "other_run");
   fs::copy_file(run_dir / "last.mondi", work() / "other_run" / "last.mondi", fs::copy_options::overwrite_existing);
   ok("eval --checkpoint " + (work() / "other_run" / "last.mondi").string() + " --image_path " + te +

@@ -175,6 +175,9 @@ class Report {
     std::printf("%-40s %6s %10.3f %10.3f %10.3f %10.3f\n", "  (std over images)", "", s.std.mae, s.std.rmse, s.std.imae,
                 s.std.irmse);
     print_congruence(source);
+    // Notes of the source's images (where its error maps went), after its rows so the table stays whole.
+    std::fputs(notes_.c_str(), stdout);
+    notes_.clear();
     if (!o_.markdown_file.empty()) {
       char row[256];
       std::snprintf(row, sizeof row, "| %s | %.2f | %.2f | %.2f | %.2f |\n",
@@ -244,7 +247,7 @@ class Report {
       it->second = fs::path(o_.error_map_dir) / name;
       if (fs::exists(it->second))
         std::fprintf(stderr, "eval: replacing the error maps in %s\n", it->second.string().c_str());
-      std::printf("error maps of %s -> %s\n", source.c_str(), it->second.string().c_str());
+      notes_ += "error maps of " + source + " -> " + it->second.string() + "\n";
     }
     Tensor mask;
     Tensor e = eval::abs_error_map(pred, ground_truth(i), range_, &mask);
@@ -261,6 +264,7 @@ class Report {
   std::vector<eval::Congruence> cong_;
   std::ostringstream csv_, cong_csv_;
   std::string markdown_rows_;
+  std::string notes_;
   std::vector<std::string> frame_names_;
   std::map<std::string, fs::path> error_map_folders_;
   std::set<std::string> used_folder_names_;

@@ -265,7 +265,7 @@ def cmd_selftest(a):
         rd = os.path.join(a.work, f"run{seed}")
         os.makedirs(rd)
         with open(os.path.join(rd, "test_eval.txt"), "w") as out:
-            # Seed 1 also writes error maps, whose note lands inside the metrics table.
+            # Seed 1 also writes error maps, whose note `mondi eval` prints after the table.
             extra = ["--error_map_path", os.path.join(rd, "errors")] if seed == 1 else []
             run("eval", "--prediction_path", pred, "--ground_truth_path", f"{te}_ground_truth_40.txt", "--range",
                 "void", "--teacher_paths", *teachers, "--output_csv", os.path.join(rd, "m.csv"), *extra, stdout=out)
