@@ -153,7 +153,7 @@ TEST_CASE("Winograd F(2x2, 3x3) passes match the reference, exactly on small int
   uint64_t seed = 7000;
   int n = 0;
   for (const ConvGeom& g : shapes())
-    if (g.KH == 3 && g.KW == 3 && g.stride == 1 && g.groups == 1) {
+    if (g.KH == 3 && detail::winograd_accepts(g)) {
       compare_fast_ref(g, false, seed += 10, wino);
       compare_fast_ref(g, true, seed += 10, wino);
       ++n;
