@@ -393,8 +393,12 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
   const float* x_end = x + g.x_size();
   const float* zero_row = zeros(size_t(kMaxNV) * L);
   PatchPacker pk{g, x, 0, cig, {}, {}, {}, {}};
+  // A tile of mr output channels reads dy in place (a[k·cog + t + m]) where mr divides cog, and otherwise
+  // a copy padded to one more tile.
+  bool pack = false;
+  for (int p = p0; p < p1; ++p) pack = pack || cog % pl.panels[p].mr() != 0;
   pl.for_each_block(ch, pk, [&](long k0, int kc, bool acc) {
-    pack_dy(g, dy, 0, k0, kc, 0, cog, ap, pl.astride);
+    if (pack) pack_dy(g, dy, 0, k0, kc, 0, cog, ap, pl.astride);
     float* pad = pad_rows;
     for (int p = p0; p < p1; ++p) {
       const Panel& pn = pl.panels[p];
@@ -424,11 +428,14 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
     for (int p = p0; p < p1; ++p) {
       const Panel& pn = pl.panels[p];
       const int mr = pn.mr();
+      const bool in_place = cog % mr == 0;
+      const float* a = in_place ? dy + k0 * cog : ap;
+      const int as = in_place ? cog : pl.astride;
       for (int t = 0; t < cog; t += mr) {
         const int tr = std::min(mr, cog - t);
         float* c[kMaxMR];
         for (int m = 0; m < tr; ++m) c[m] = part + ch * pl.wg + long(t + m) * pl.Mw + pn.n0;
-        run_packed_bptr(pn, kc, ap + t, pl.astride, bptr.data() + long(p) * kKBlock, c, tr, acc);
+        run_packed_bptr(pn, kc, a + t, as, bptr.data() + long(p) * kKBlock, c, tr, acc);
       }
     }
   });
