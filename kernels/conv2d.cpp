@@ -547,7 +547,8 @@ void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, 
 // chunk order. Three ways to run the product, all with the same per-element sums (fma(a, b, c) is
 // symmetric in a and b, and pixels are summed in the same order), hence the same bits:
 //   - in place (groups = 1, kernel rows of ≥ 2 vectors): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
-//     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x: only dy is packed;
+//     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x; dy is read in place too,
+//     except for tiles whose height does not divide the output channels;
 //   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed;
 //   - normal: dw = X·dy with X packed in blocks of kPackRows rows.
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw) {
