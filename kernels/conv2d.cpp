@@ -8,8 +8,11 @@
 //                   columns = input channels, k = (ky, kx descending, co) over the class's taps.
 // backward_weights: rows = (ky, kx, ci), columns = co, k = output pixels, reduced in fixed chunks of
 //                   pixels (by shape) whose partial sums are added in chunk order.
+// 1×1 convolutions are plain GEMMs, or, with few output (forward, backward-weights) or input
+// (backward-data) channels, the lane-packed products of conv2d_pointwise.h.
 #include "kernels/conv2d.h"
 
+#include "kernels/conv2d_pointwise.h"
 #include "kernels/conv2d_tap_columns.h"
 #include "kernels/conv2d_winograd.h"
 
@@ -70,7 +73,10 @@ void conv2d_forward(const ConvGeom& g, const float* x, const float* w, float* y,
     depthwise_forward(g, x, w, y);
     return apply_epilogue(ep, y, long(P) * g.Cout);
   }
-  if (is_pointwise(g)) return sgemm(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, y, g.Cout, false, ep);
+  if (is_pointwise(g)) {
+    if (pointwise_narrow_fits(g.Cout)) return pointwise_narrow(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, 1, y, false, ep);
+    return sgemm(P, g.Cout, g.Cin, x, g.Cin, w, g.Cout, y, g.Cout, false, ep);
+  }
   if (use_tap_columns(g, g.Cout)) return conv2d_forward_tap_columns(g, x, w, y, ep);
   if (use_winograd(g, Pass::Forward)) return conv2d_forward_winograd(g, x, w, y, ep);
   const int K = g.KH * g.KW * cig, s = g.stride, pd = g.pad;
@@ -142,7 +148,11 @@ void conv2d_backward_data(const ConvGeom& g, const float* dy, const float* w, fl
   g.validate();
   if (g.depthwise()) return depthwise_backward_data(g, dy, w, dx, accumulate);
   const int Ho = g.Ho(), Wo = g.Wo(), cig = g.cin_g(), cog = g.cout_g();
-  if (is_pointwise(g)) return sgemm_nt(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, g.Cout, dx, g.Cin, accumulate);
+  if (is_pointwise(g)) {
+    if (pointwise_narrow_fits(g.Cin))
+      return pointwise_narrow(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, 1, g.Cout, dx, accumulate);
+    return sgemm_nt(g.N * Ho * Wo, g.Cin, g.Cout, dy, g.Cout, w, g.Cout, dx, g.Cin, accumulate);
+  }
   if (use_tap_columns(g, g.Cin)) return conv2d_backward_data_tap_columns(g, dy, w, dx, accumulate);
   if (use_winograd(g, Pass::Data)) return conv2d_backward_data_winograd(g, dy, w, dx, accumulate);
   const int s = g.stride, pd = g.pad;
@@ -540,22 +550,41 @@ void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, 
   }
 }
 
+// Pointwise with few output channels: part[ch][ci][co] block by block with the lanes packed
+// (conv2d_pointwise.h), then the normal reduction; the same chunks and blocks as the other ways.
+void wgrad_pointwise_narrow(const WgradPlan& pl, const float* x, const float* dy, float* dw, bool par) {
+  const int Cin = pl.g.Cin, Cout = pl.g.Cout;
+  float* part = thread_scratch(ScratchSlot::WgradPartials).get(size_t(pl.nc * pl.wg));
+#pragma omp parallel for schedule(dynamic, 1) if (par)
+  for (long ch = 0; ch < pl.nc; ++ch)
+    for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
+      const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
+      pointwise_narrow_wgrad(kc, Cin, Cout, x + k0 * Cin, Cin, dy + k0 * Cout, part + ch * pl.wg,
+                             k0 != pl.chunk_begin(ch));
+    }
+  WgradPlan normal = pl;
+  normal.transposed = false;
+  reduce_wgrad_partials(normal, 0, part, dw, par);
+}
+
 }  // namespace
 
 // dw[(ky,kx,ci)][co] += Σ_pixels X[(ky,kx,ci)][pixel] · dy[pixel][co], per group. Pixels are split into
 // nc fixed chunks (by shape); chunk ch accumulates its own partial sum, and the partials are added in
-// chunk order. Three ways to run the product, all with the same per-element sums (fma(a, b, c) is
+// chunk order. Four ways to run the product, all with the same per-element sums (fma(a, b, c) is
 // symmetric in a and b, and pixels are summed in the same order), hence the same bits:
 //   - in place (groups = 1, kernel rows of ≥ 2 vectors): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
 //     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x; dy is read in place too,
 //     except for tiles whose height does not divide the output channels;
 //   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed;
-//   - normal: dw = X·dy with X packed in blocks of kPackRows rows.
+//   - normal: dw = X·dy with X packed in blocks of kPackRows rows;
+//   - pointwise with few output channels: the lane-packed products of conv2d_pointwise.h.
 void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy, float* dw) {
   g.validate();
   if (g.depthwise()) return depthwise_backward_weights(g, x, dy, dw);
   if (use_winograd(g, Pass::Weights)) return conv2d_backward_weights_winograd(g, x, dy, dw);
   const WgradPlan pl(g);
+  if (is_pointwise(g) && pointwise_narrow_fits(g.Cout)) return wgrad_pointwise_narrow(pl, x, dy, dw, g.macs() > 2e5);
   float* part = thread_scratch(ScratchSlot::WgradPartials).get(size_t(pl.nc * pl.wg));  // [ch][rows][cols]
   const bool par = g.macs() > 2e5;
   for (int gi = 0; gi < g.groups; ++gi) {

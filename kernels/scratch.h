@@ -25,6 +25,7 @@ class Scratch {
 enum class ScratchSlot : int {
   GemmPackedB,             // gemm.cpp: packed panels of B
   GemmPackedA,             // gemm.cpp: packed rows of A when A is not row-contiguous
+  PointwisePackedB,        // conv2d_pointwise.cpp: B with its row repeated across the lanes
   ConvWeightPanels,        // conv2d.cpp forward / backward-data: the weights laid out as B panels
   WgradPackedB,            // conv2d.cpp backward-weights: packed B panels (dy or patches of x)
   WgradPackedA,            // conv2d.cpp backward-weights: packed A rows (patches of x or dy)

@@ -14,10 +14,13 @@
 
 #include "engine/rng.h"
 #include "kernels/conv2d.h"
+#include "kernels/conv2d_pointwise.h"
 #include "kernels/conv2d_tap_columns.h"
 #include "kernels/conv2d_winograd.h"
 #include "tests/cases/conv_cases.h"
 #include "kernels/depthwise.h"
+#include "kernels/gemm.h"
+#include "kernels/gemm_microkernel.h"
 
 using namespace mondi;
 using namespace mondi::kernels;
@@ -207,6 +210,54 @@ TEST_CASE("tap-column passes match the reference, exactly on small integers") {
     ++n;
   }
   CHECK(n >= 10);
+}
+
+TEST_CASE("lane-packed pointwise products give the register-tiled micro-kernel's bits") {
+  // The GEMMs run the micro-kernel (gemm_microkernel.h), one row per vector; the lane-packed products
+  // must sum every element in the same order, so they agree bit for bit, activation and accumulation
+  // included. Row counts off every tile size, one weight-gradient block (≤ 256 rows) at a time.
+  const Epilogue eps[] = {Epilogue{}, Epilogue::leaky(0.2), Epilogue::relu()};
+  uint64_t seed = 9000;
+  int n = 0;
+  for (int N : {1, 2, 4, 8, 16}) {
+    if (!pointwise_narrow_fits(N)) continue;
+    ++n;
+    for (int K : {1, 3, N, 19})
+      for (int M : {1, 5, 37, 255, 1000}) {
+        INFO("M=" << M << " N=" << N << " K=" << K);
+        auto a = random_vec<float>(size_t(M) * K, seed += 10, false);
+        auto b = random_vec<float>(size_t(K) * N, seed + 1, false);
+        auto c0 = random_vec<float>(size_t(M) * N, seed + 2, false);
+        for (const Epilogue& e : eps)
+          for (bool acc : {false, true}) {
+            std::vector<float> lanes = c0, tiled = c0;
+            pointwise_narrow(M, N, K, a.data(), K, b.data(), N, 1, lanes.data(), acc, e);
+            sgemm(M, N, K, a.data(), K, b.data(), N, tiled.data(), N, acc, e);
+            CHECK(std::memcmp(lanes.data(), tiled.data(), lanes.size() * sizeof(float)) == 0);
+          }
+        // B(k, n) = w[n][k]: backward-data's transposed weights.
+        std::vector<float> lanes = c0, tiled = c0;
+        pointwise_narrow(M, N, K, a.data(), K, b.data(), 1, K, lanes.data(), true);
+        sgemm_nt(M, N, K, a.data(), K, b.data(), K, tiled.data(), N, true);
+        CHECK(std::memcmp(lanes.data(), tiled.data(), lanes.size() * sizeof(float)) == 0);
+        if (M > 256) continue;
+        // part[ci][co] (+)= Σ_m x[m][ci]·dy[m][co], x with a row stride past its channels.
+        const int Cin = K, ldx = K + 3;
+        auto x = random_vec<float>(size_t(M) * ldx, seed + 3, false);
+        auto dy = random_vec<float>(size_t(M) * N, seed + 4, false);
+        for (bool acc : {false, true}) {
+          std::vector<float> pl = random_vec<float>(size_t(Cin) * N, seed + 5, false), pt = pl;
+          pointwise_narrow_wgrad(M, Cin, N, x.data(), ldx, dy.data(), pl.data(), acc);
+          sgemm_tn(Cin, N, M, x.data(), ldx, dy.data(), N, pt.data(), N, acc);
+          CHECK(std::memcmp(pl.data(), pt.data(), pl.size() * sizeof(float)) == 0);
+        }
+      }
+  }
+  CHECK(n == 2);  // two widths on every SIMD width: G = 2 and G = 4
+  CHECK_THROWS_AS(pointwise_narrow(4, 3, 2, nullptr, 2, nullptr, 3, 1, nullptr, false), std::invalid_argument);
+  // The dispatch takes these paths for the 1×1 layers of the sparse-to-dense pool (8 channels).
+  for (const ConvGeom& g : shapes())
+    if (g.KH == 1 && g.stride == 1 && pointwise_narrow_fits(g.Cout)) check_thread_independence(g, dispatched());
 }
 
 TEST_CASE("fused activation: conv2d_forward with an epilogue equals the conv followed by the activation, bit for bit") {

@@ -77,6 +77,15 @@ inline constexpr ConvCase kConvCases[] = {
     // ... with 12 output channels (dy in tiles of 8 and 4 rows), kernel rows of 192 and of 36 floats
     {"", 2, 9, 11, 64, 12, 3, 3, 1, 1, 1, kKernelTest},
     {"", 1, 6, 40, 12, 12, 3, 3, 1, 1, 1, kKernelTest},
+    // 1×1 with 8, 4 or 2 output (forward, backward-weights) or input (backward-data) channels: the
+    // lane-packed pointwise products (conv2d_pointwise.h), with odd pixel and channel counts, pixels in
+    // several work items and weight-gradient blocks, and more input channels than one tile
+    {"", 1, 5, 7, 7, 8, 1, 1, 1, 0, 1, kKernelTest},
+    {"", 2, 9, 11, 8, 8, 1, 1, 1, 0, 1, kKernelTest},
+    {"", 1, 40, 31, 8, 8, 1, 1, 1, 0, 1, kKernelTest},
+    {"", 1, 7, 9, 19, 4, 1, 1, 1, 0, 1, kKernelTest},
+    {"", 1, 6, 7, 4, 2, 1, 1, 1, 0, 1, kKernelTest},
+    {"", 1, 13, 11, 2, 4, 1, 1, 1, 0, 1, kKernelTest},
     // 2x2 with padding 1: the output phases of conv2d_upsampled (tap columns for few channels, else direct, or
     // Winograd F(2x2, 2x2) once large enough)
     {"", 1, 9, 11, 6, 12, 2, 2, 1, 1, 1, kKernelTest},
@@ -119,7 +128,9 @@ inline constexpr ConvCase kConvCases[] = {
     {"conv3x3_64-12_s1_480x640_n1", 1, 480, 640, 64, 12, 3, 3, 1, 1, 1, kBench},
     {"conv3x3_12-12_s1_480x640_n1", 1, 480, 640, 12, 12, 3, 3, 1, 1, 1, kBench},
     {"conv3x3_12-1_s1_480x640_n1", 1, 480, 640, 12, 1, 3, 3, 1, 1, 1, kBench},
+    {"conv3x3_10-8_s1_480x640_n1", 1, 480, 640, 10, 8, 3, 3, 1, 1, 1, kBench},
     {"conv1x1_8-8_s1_480x640_n1", 1, 480, 640, 8, 8, 1, 1, 1, 0, 1, kBench},
+    {"conv1x1_16-1_s1_480x640_n1", 1, 480, 640, 16, 1, 1, 1, 1, 0, 1, kBench},
     // the decoder's two largest layers at 480×640, batch 1
     {"conv3x3_128-64_s1_240x320_n1", 1, 240, 320, 128, 64, 3, 3, 1, 1, 1, kBench},
     {"conv3x3_256-128_s1_120x160_n1", 1, 120, 160, 256, 128, 3, 3, 1, 1, 1, kBench},
