@@ -18,7 +18,10 @@ using namespace detail;
 namespace {
 
 // Output rows per parallel work item (a multiple of every MR), so the split depends only on the shape.
+// A narrow product takes several such blocks per item, at least kMinItemMacs multiply-adds, so that
+// handing the items out does not cost more than computing them.
 constexpr int kRowBlock = 96;
+constexpr long kMinItemMacs = 1L << 15;
 
 void check(int M, int N, int K, const void* A, int lda, int amin, const void* B, int ldb, int bmin,
            const void* C, int ldc, const char* who) {
@@ -43,7 +46,9 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
 #pragma omp parallel for schedule(static) if (work > 1e5 && np > 1)
   for (int p = 0; p < np; ++p) pack_b(panels[p], K, B, brs, bcs, bpack + off[p]);
 
-  const int nblk = (M + kRowBlock - 1) / kRowBlock;
+  const long per_row = std::max(1L, long(N) * K);
+  const int rb = int(std::min<long>(M + kRowBlock, (kMinItemMacs / per_row / kRowBlock + 1) * kRowBlock));
+  const int nblk = (M + rb - 1) / rb;
   const bool rows = acs == 1;
 #pragma omp parallel for schedule(dynamic, 1) if (work > 1e5)
   for (int it = 0; it < nblk * np; ++it) {
@@ -53,8 +58,8 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
     const float* a[kMaxMR];
     float* c[kMaxMR];
     float* apack = rows ? nullptr : thread_scratch(ScratchSlot::GemmPackedA).get(size_t(K) * mr + 1);
-    const int mend = std::min(M, (blk + 1) * kRowBlock);
-    for (int m0 = blk * kRowBlock; m0 < mend; m0 += mr) {
+    const int mend = std::min(M, (blk + 1) * rb);
+    for (int m0 = blk * rb; m0 < mend; m0 += mr) {
       const int mrows = std::min(mr, mend - m0);
       for (int m = 0; m < mr; ++m) {
         const int mm = m < mrows ? m0 + m : m0;
