@@ -359,7 +359,7 @@ struct WgradPlan {
     nc = std::max<long>(1, std::min<long>(nc, kPartialBudget / wg));
     CH = (P + nc - 1) / nc;
     nc = (P + CH - 1) / CH;
-    inplace = g.groups == 1 && row_len >= 2 * L;
+    inplace = g.groups == 1 && row_len > L;
     transposed = inplace || (cog <= L && Mw > cog);
     if (inplace) {
       for (int ky = 0; ky < g.KH; ++ky)
@@ -573,7 +573,7 @@ void wgrad_pointwise_narrow(const WgradPlan& pl, const float* x, const float* dy
 // nc fixed chunks (by shape); chunk ch accumulates its own partial sum, and the partials are added in
 // chunk order. Four ways to run the product, all with the same per-element sums (fma(a, b, c) is
 // symmetric in a and b, and pixels are summed in the same order), hence the same bits:
-//   - in place (groups = 1, kernel rows of ≥ 2 vectors): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
+//   - in place (groups = 1, kernel rows longer than one vector): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
 //     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x; dy is read in place too,
 //     except for tiles whose height does not divide the output channels;
 //   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed;

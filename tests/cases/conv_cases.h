@@ -67,7 +67,9 @@ inline constexpr ConvCase kConvCases[] = {
     {"", 1, 9, 7, 40, 33, 3, 3, 1, 0, 1, kKernelTest},
     {"", 1, 6, 5, 33, 32, 3, 3, 1, 2, 1, kKernelTest},
     {"", 1, 5, 130, 48, 36, 3, 3, 1, 1, 1, kKernelTest},
-    // kernel rows of >= 2 vectors: backward_weights reads the patch rows of x in place
+    // kernel rows longer than one vector: backward_weights reads the patch rows of x in place (the
+    // sparse-to-dense pool's 10>8 with rows of 30 floats among them)
+    {"", 1, 6, 40, 10, 8, 3, 3, 1, 1, 1, kKernelTest},
     {"", 2, 6, 7, 40, 24, 1, 1, 1, 0, 1, kKernelTest},
     {"", 1, 7, 9, 64, 50, 1, 1, 1, 0, 1, kKernelTest},
     {"", 2, 9, 11, 32, 7, 3, 3, 1, 1, 1, kKernelTest},
