@@ -130,7 +130,9 @@ void BM_sgemm(benchmark::State& st) {
   set_counters(st, 2.0 * M * N * K, t.seconds());
 }
 
-enum Pass { FWD, BWD_DATA, BWD_W };
+// BWD_DATA adds into dx (a second gradient of the input); BWD_DATA_FRESH writes it (the first one, as a
+// training step runs most backward-data passes).
+enum Pass { FWD, BWD_DATA, BWD_W, BWD_DATA_FRESH };
 
 void run_conv(benchmark::State& st, ConvGeom g, Pass pass) {
   float* x = buffer("x", g.x_size());
@@ -143,6 +145,7 @@ void run_conv(benchmark::State& st, ConvGeom g, Pass pass) {
     if (pass == FWD) conv2d_forward(g, x, w, y);
     if (pass == BWD_DATA) conv2d_backward_data(g, y, w, dx);
     if (pass == BWD_W) conv2d_backward_weights(g, x, y, dw);
+    if (pass == BWD_DATA_FRESH) conv2d_backward_data(g, y, w, dx, false);
     benchmark::ClobberMemory();
   }
   set_counters(st, 2.0 * g.macs(), t.seconds());
@@ -179,9 +182,9 @@ int main(int argc, char** argv) {
         ->MeasureProcessCPUTime()
         ->Unit(benchmark::kMillisecond);
   }
-  const char* pass_name[3] = {"fwd", "bwd_data", "bwd_weights"};
+  const char* pass_name[4] = {"fwd", "bwd_data", "bwd_weights", "bwd_data_fresh"};
   for (const Case& c : cases())
-    for (int p = 0; p < 3; ++p)
+    for (int p = 0; p < 4; ++p)
       benchmark::RegisterBenchmark((std::string(pass_name[p]) + "/" + c.name).c_str(),
                                    [g = c.g, p](benchmark::State& st) { run_conv(st, g, Pass(p)); })
           ->MeasureProcessCPUTime()

@@ -34,6 +34,9 @@ inline constexpr ConvCase kConvCases[] = {
     {"", 1, 11, 13, 48, 40, 3, 3, 2, 1, 1, kKernelTest},
     {"", 2, 7, 9, 4, 6, 1, 1, 1, 0, 1, kKernelTest},
     {"", 1, 7, 9, 5, 7, 1, 1, 2, 0, 1, kKernelTest},
+    // kernels smaller than the stride: stride-phase classes without taps, zeroed by backward-data
+    {"", 1, 10, 11, 4, 6, 2, 2, 3, 1, 1, kKernelTest},
+    {"", 2, 8, 10, 4, 6, 1, 1, 2, 0, 2, kKernelTest},
     {"", 1, 7, 9, 3, 5, 5, 5, 1, 2, 1, kKernelTest},
     {"", 1, 9, 11, 3, 4, 7, 7, 2, 3, 1, kKernelTest},
     {"", 2, 7, 9, 6, 9, 3, 3, 1, 1, 3, kKernelTest},
