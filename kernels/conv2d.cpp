@@ -403,10 +403,15 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
   const float* x_end = x + g.x_size();
   const float* zero_row = zeros(size_t(kMaxNV) * L);
   PatchPacker pk{g, x, 0, cig, {}, {}, {}, {}};
-  // A tile of mr output channels reads dy in place (a[k·cog + t + m]) where mr divides cog, and otherwise
-  // a copy padded to one more tile.
+  // The tiles of a panel read dy in place (a[k·cog + t + m]) when each is computed with exactly its own
+  // rows (tile_height), and otherwise a copy padded to one more tile.
+  auto exact = [cog](const Panel& pn) {
+    for (int t = 0; t < cog; t += pn.mr())
+      if (tile_height(pn, std::min(pn.mr(), cog - t)) != std::min(pn.mr(), cog - t)) return false;
+    return true;
+  };
   bool pack = false;
-  for (int p = p0; p < p1; ++p) pack = pack || cog % pl.panels[p].mr() != 0;
+  for (int p = p0; p < p1; ++p) pack = pack || !exact(pl.panels[p]);
   pl.for_each_block(ch, pk, [&](long k0, int kc, bool acc) {
     if (pack) pack_dy(g, dy, 0, k0, kc, 0, cog, ap, pl.astride);
     float* pad = pad_rows;
@@ -438,7 +443,7 @@ void wgrad_in_place(const WgradPlan& pl, const float* x, const float* dy, long c
     for (int p = p0; p < p1; ++p) {
       const Panel& pn = pl.panels[p];
       const int mr = pn.mr();
-      const bool in_place = cog % mr == 0;
+      const bool in_place = exact(pn);
       const float* a = in_place ? dy + k0 * cog : ap;
       const int as = in_place ? cog : pl.astride;
       for (int t = 0; t < cog; t += mr) {
@@ -575,7 +580,7 @@ void wgrad_pointwise_narrow(const WgradPlan& pl, const float* x, const float* dy
 // symmetric in a and b, and pixels are summed in the same order), hence the same bits:
 //   - in place (groups = 1, kernel rows longer than one vector): dwᵀ = dyᵀ·Xᵀ with column panels of Xᵀ inside
 //     one kernel row ky, where a pixel's entries (kx, ci) are contiguous in x; dy is read in place too,
-//     except for tiles whose height does not divide the output channels;
+//     unless a short last tile of output channels is computed with more rows than it has;
 //   - transposed (few output channels, cog ≤ one vector): dwᵀ = dyᵀ·Xᵀ with Xᵀ packed;
 //   - normal: dw = X·dy with X packed in blocks of kPackRows rows;
 //   - pointwise with few output channels: the lane-packed products of conv2d_pointwise.h.

@@ -180,12 +180,33 @@ inline void run_packed(const Panel& p, int K, const float* a, int astride, const
   }
 }
 
+// The rows a tile of `rows` rows is computed with by run_packed_bptr: the panel's MR, or, for a short
+// tile, the smallest of 1, 2 and 4 that holds it, so that few FMAs go to rows that are not stored. A row's
+// sums do not depend on the tile's height, so neither do the bits.
+inline int tile_height(const Panel& p, int rows) {
+  const int mr = p.mr();
+  return rows >= mr ? mr : rows <= 1 ? 1 : rows <= 2 ? 2 : rows <= 4 && mr > 4 ? 4 : mr;
+}
+
+template <int NV>
+inline void run_packed_bptr_nv(int height, int K, const float* a, int astride, const float* const* b,
+                               float* const* c, int mrows, int ncols, bool accumulate) {
+  switch (height) {
+    case 1: ukr_packed_bptr<1, NV>(K, a, astride, b, c, mrows, ncols, accumulate); break;
+    case 2: ukr_packed_bptr<2, NV>(K, a, astride, b, c, mrows, ncols, accumulate); break;
+    case 4: ukr_packed_bptr<4, NV>(K, a, astride, b, c, mrows, ncols, accumulate); break;
+    default: ukr_packed_bptr<mr_for(NV), NV>(K, a, astride, b, c, mrows, ncols, accumulate); break;
+  }
+}
+
+// Reads rows [0, tile_height(p, mrows)) of a.
 inline void run_packed_bptr(const Panel& p, int K, const float* a, int astride, const float* const* b,
                             float* const* c, int mrows, bool accumulate) {
+  const int h = tile_height(p, mrows);
   switch (p.nv) {
-    case 1: ukr_packed_bptr<mr_for(1), 1>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
-    case 2: ukr_packed_bptr<mr_for(2), 2>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
-    default: ukr_packed_bptr<mr_for(3), 3>(K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    case 1: run_packed_bptr_nv<1>(h, K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    case 2: run_packed_bptr_nv<2>(h, K, a, astride, b, c, mrows, p.ncols, accumulate); break;
+    default: run_packed_bptr_nv<3>(h, K, a, astride, b, c, mrows, p.ncols, accumulate); break;
   }
 }
 
