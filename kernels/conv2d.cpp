@@ -327,7 +327,7 @@ void pack_dy(const ConvGeom& g, const float* dy, int gi, long k0, int kc, int c0
   }
 }
 
-// Shapes shared by the three ways conv2d_backward_weights runs its product (see there).
+// Shapes shared by the four ways conv2d_backward_weights runs its product (see there).
 struct WgradPlan {
   const ConvGeom& g;
   int cig, cog;
@@ -336,7 +336,7 @@ struct WgradPlan {
   int row_len;    // entries (kx, ci) of one kernel row
   long wg;        // floats of one group's weight gradient = of one chunk's partial
   long nc, CH;    // pixel chunks and pixels per chunk
-  bool inplace, transposed;
+  bool narrow, inplace, transposed;  // narrow: pointwise with few output channels (conv2d_pointwise.h)
   // Normal: rows (ky,kx,ci), panels over co. Transposed: rows co, panels over (ky,kx,ci) (in place:
   // per kernel row, panel_ky[p] its row).
   std::vector<Panel> panels;
@@ -348,6 +348,7 @@ struct WgradPlan {
   int astride;
   int nmb;        // row blocks of kPackRows (normal; 1 otherwise)
   int ngrp;       // work items per chunk: groups of row blocks (normal) or of column panels (in place)
+  // The partial weight gradients are [ch][co][(ky,kx,ci)] when transposed, else [ch][(ky,kx,ci)][co].
 
   explicit WgradPlan(const ConvGeom& geom) : g(geom) {
     cig = g.cin_g(), cog = g.cout_g();
@@ -359,8 +360,9 @@ struct WgradPlan {
     nc = std::max<long>(1, std::min<long>(nc, kPartialBudget / wg));
     CH = (P + nc - 1) / nc;
     nc = (P + CH - 1) / CH;
-    inplace = g.groups == 1 && row_len > L;
-    transposed = inplace || (cog <= L && Mw > cog);
+    narrow = is_pointwise(g) && pointwise_narrow_fits(cog);
+    inplace = !narrow && g.groups == 1 && row_len > L;
+    transposed = inplace || (!narrow && cog <= L && Mw > cog);
     if (inplace) {
       for (int ky = 0; ky < g.KH; ++ky)
         for (Panel pn : make_panels(row_len)) {
@@ -376,18 +378,22 @@ struct WgradPlan {
     for (const Panel& pn : panels) btot += long(kKBlock) * pn.nr();
     astride = inplace ? cog + kMaxMR : transposed ? L : kPackRows;
     nmb = transposed ? 1 : (Mw + kPackRows - 1) / kPackRows;
-    ngrp = inplace ? (np + kPackGroup - 1) / kPackGroup : (nmb + kPackGroup - 1) / kPackGroup;
+    ngrp = narrow ? 1 : inplace ? (np + kPackGroup - 1) / kPackGroup : (nmb + kPackGroup - 1) / kPackGroup;
   }
   long chunk_begin(long ch) const { return ch * CH; }
   long chunk_end(long ch) const { return std::min(P, (ch + 1) * CH); }
-  // body(k0, kc, acc) for the blocks [k0, k0 + kc) of at most kKBlock pixels of chunk ch, with pk set
-  // to each block's pixels; acc is false for the first block, which starts the chunk's partial sum.
+  // body(k0, kc, acc) for the blocks [k0, k0 + kc) of at most kKBlock pixels of chunk ch; acc is false
+  // for the first block, which starts the chunk's partial sum.
+  template <class Body> void for_each_block(long ch, Body body) const {
+    for (long k0 = chunk_begin(ch); k0 < chunk_end(ch); k0 += kKBlock)
+      body(k0, int(std::min<long>(kKBlock, chunk_end(ch) - k0)), k0 != chunk_begin(ch));
+  }
+  // The same, with pk set to each block's pixels first.
   template <class Body> void for_each_block(long ch, PatchPacker& pk, Body body) const {
-    for (long k0 = chunk_begin(ch); k0 < chunk_end(ch); k0 += kKBlock) {
-      const int kc = int(std::min<long>(kKBlock, chunk_end(ch) - k0));
+    for_each_block(ch, [&](long k0, int kc, bool acc) {
       pk.set_pixels(k0, kc);
-      body(k0, kc, k0 != chunk_begin(ch));
-    }
+      body(k0, kc, acc);
+    });
   }
 };
 
@@ -513,6 +519,15 @@ void wgrad_normal(const WgradPlan& pl, const float* x, const float* dy, int gi, 
   });
 }
 
+// Pointwise with few output channels: part[ci][co] of chunk ch, block by block, with the lanes packed
+// (conv2d_pointwise.h).
+void wgrad_narrow(const WgradPlan& pl, const float* x, const float* dy, long ch, float* part) {
+  const int Cin = pl.g.Cin, Cout = pl.g.Cout;
+  pl.for_each_block(ch, [&](long k0, int kc, bool acc) {
+    pointwise_narrow_wgrad(kc, Cin, Cout, x + k0 * Cin, Cin, dy + k0 * Cout, part + ch * pl.wg, acc);
+  });
+}
+
 // dw (group gi) += part[0] + part[1] + ... in chunk order, element by element (contiguous streams);
 // transposed partials are transposed back on the way.
 void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, bool par) {
@@ -555,23 +570,6 @@ void reduce_wgrad_partials(const WgradPlan& pl, int gi, float* part, float* dw, 
   }
 }
 
-// Pointwise with few output channels: part[ch][ci][co] block by block with the lanes packed
-// (conv2d_pointwise.h), then the normal reduction; the same chunks and blocks as the other ways.
-void wgrad_pointwise_narrow(const WgradPlan& pl, const float* x, const float* dy, float* dw, bool par) {
-  const int Cin = pl.g.Cin, Cout = pl.g.Cout;
-  float* part = thread_scratch(ScratchSlot::WgradPartials).get(size_t(pl.nc * pl.wg));
-#pragma omp parallel for schedule(dynamic, 1) if (par)
-  for (long ch = 0; ch < pl.nc; ++ch)
-    for (long k0 = pl.chunk_begin(ch); k0 < pl.chunk_end(ch); k0 += kKBlock) {
-      const int kc = int(std::min<long>(kKBlock, pl.chunk_end(ch) - k0));
-      pointwise_narrow_wgrad(kc, Cin, Cout, x + k0 * Cin, Cin, dy + k0 * Cout, part + ch * pl.wg,
-                             k0 != pl.chunk_begin(ch));
-    }
-  WgradPlan normal = pl;
-  normal.transposed = false;
-  reduce_wgrad_partials(normal, 0, part, dw, par);
-}
-
 }  // namespace
 
 // dw[(ky,kx,ci)][co] += Σ_pixels X[(ky,kx,ci)][pixel] · dy[pixel][co], per group. Pixels are split into
@@ -589,7 +587,6 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
   if (g.depthwise()) return depthwise_backward_weights(g, x, dy, dw);
   if (use_winograd(g, Pass::Weights)) return conv2d_backward_weights_winograd(g, x, dy, dw);
   const WgradPlan pl(g);
-  if (is_pointwise(g) && pointwise_narrow_fits(g.Cout)) return wgrad_pointwise_narrow(pl, x, dy, dw, g.macs() > 2e5);
   float* part = thread_scratch(ScratchSlot::WgradPartials).get(size_t(pl.nc * pl.wg));  // [ch][rows][cols]
   const bool par = g.macs() > 2e5;
   for (int gi = 0; gi < g.groups; ++gi) {
@@ -597,7 +594,9 @@ void conv2d_backward_weights(const ConvGeom& g, const float* x, const float* dy,
     for (long it = 0; it < pl.nc * pl.ngrp; ++it) {
       const long ch = it / pl.ngrp;
       const int grp = int(it % pl.ngrp);
-      if (pl.inplace)
+      if (pl.narrow)
+        wgrad_narrow(pl, x, dy, ch, part);
+      else if (pl.inplace)
         wgrad_in_place(pl, x, dy, ch, grp * kPackGroup, std::min(pl.np, (grp + 1) * kPackGroup), part);
       else if (pl.transposed)
         wgrad_transposed(pl, x, dy, gi, ch, part);

@@ -19,6 +19,18 @@ namespace {
 constexpr int kTileVecs = 12;    // vectors of C per register tile (12·G rows)
 constexpr int kBlockRows = 384;  // rows per parallel work item, a multiple of every tile (split by shape)
 
+// upper[g] for 0 < g < G: the lanes of a vector of G rows that belong to rows ≥ g (lane j to row j / (L/G)).
+template <int G>
+struct RowLanes {
+  xsimd::batch_bool<float> upper[G];
+  RowLanes() {
+    alignas(64) float row[L];
+    for (int j = 0; j < L; ++j) row[j] = float(j / (L / G));
+    const vfloat r = vfloat::load_aligned(row);
+    for (int g = 1; g < G; ++g) upper[g] = r >= vfloat(float(g));
+  }
+};
+
 // Rows [0, rows) of C, rows ≤ kTileVecs·G, from the packed B: bp[k·L + j] = B(k, j mod N). Vector r
 // holds rows r·G .. r·G + G − 1; its lane j belongs to row r·G + j / N. A row past `rows` reads the
 // last row (its lanes are computed and not stored).
@@ -26,11 +38,7 @@ template <int G>
 [[gnu::noinline]] void narrow_tile(int rows, int K, const float* a, int lda, const float* bp, float* c,
                                    bool accumulate, const Epilogue& ep) {
   constexpr int N = L / G, R = kTileVecs;
-  alignas(64) float lane_row[L];
-  for (int j = 0; j < L; ++j) lane_row[j] = float(j / N);
-  const vfloat lr = vfloat::load_aligned(lane_row);
-  xsimd::batch_bool<float> upper[G];  // upper[g]: the lanes of rows ≥ g of a vector
-  for (int g = 1; g < G; ++g) upper[g] = lr >= vfloat(float(g));
+  const RowLanes<G> lanes;
   const float* ar[R * G];
   for (int i = 0; i < R * G; ++i) ar[i] = a + long(std::min(i, rows - 1)) * lda;
   vfloat acc[R];
@@ -42,7 +50,7 @@ template <int G>
     for (int r = 0; r < R; ++r) {
       vfloat av(ar[r * G][k]);
 #pragma GCC unroll 4
-      for (int g = 1; g < G; ++g) av = xsimd::select(upper[g], vfloat(ar[r * G + g][k]), av);
+      for (int g = 1; g < G; ++g) av = xsimd::select(lanes.upper[g], vfloat(ar[r * G + g][k]), av);
       acc[r] = fmadd(av, bv, acc[r]);
     }
   }
@@ -88,11 +96,7 @@ template <int G>
 [[gnu::noinline]] void narrow_wgrad_tile(int M, int ci0, int Cin, const float* x, int ldx, const float* dy,
                                          float* part, bool accumulate) {
   constexpr int N = L / G, V = kWgradVecs;
-  alignas(64) float lane_row[L];
-  for (int j = 0; j < L; ++j) lane_row[j] = float(j / N);
-  const vfloat lr = vfloat::load_aligned(lane_row);
-  xsimd::batch_bool<float> upper[G];
-  for (int g = 1; g < G; ++g) upper[g] = lr >= vfloat(float(g));
+  const RowLanes<G> lanes;
   int off[V * G];
   for (int i = 0; i < V * G; ++i) off[i] = std::min(ci0 + i, Cin - 1);
   vfloat acc[V];
@@ -105,7 +109,7 @@ template <int G>
     for (int v = 0; v < V; ++v) {
       vfloat av(xm[off[v * G]]);
 #pragma GCC unroll 4
-      for (int g = 1; g < G; ++g) av = xsimd::select(upper[g], vfloat(xm[off[v * G + g]]), av);
+      for (int g = 1; g < G; ++g) av = xsimd::select(lanes.upper[g], vfloat(xm[off[v * G + g]]), av);
       acc[v] = fmadd(av, b, acc[v]);
     }
   }

@@ -47,7 +47,7 @@ void gemm_driver(int M, int N, int K, const float* A, long ars, long acs, const 
   for (int p = 0; p < np; ++p) pack_b(panels[p], K, B, brs, bcs, bpack + off[p]);
 
   const long per_row = std::max(1L, long(N) * K);
-  const int rb = int(std::min<long>(M + kRowBlock, (kMinItemMacs / per_row / kRowBlock + 1) * kRowBlock));
+  const int rb = int((kMinItemMacs / per_row / kRowBlock + 1) * kRowBlock);
   const int nblk = (M + rb - 1) / rb;
   const bool rows = acs == 1;
 #pragma omp parallel for schedule(dynamic, 1) if (work > 1e5)
