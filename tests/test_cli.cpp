@@ -20,6 +20,7 @@
 
 #include "cli_fixture.h"
 #include "engine/image_file.h"
+#include "engine/npy.h"
 #include "engine/png.h"
 #include "model/checkpoint.h"
 #include "train/data/formats.h"
@@ -97,6 +98,41 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   int n_png = 0;
   for (auto& e : fs::directory_iterator(inf)) n_png += e.path().extension() == ".png";
   CHECK(n_png >= 2);
+
+  // The input fit: eval's per-image input_mae_mm is the MAE of the inferred depth at the frame's own
+  // sparse points inside the VOID range, recomputed here from infer's float maps.
+  CHECK(out.find("(against its input points)") > out.find("(std over images)"));
+  std::ifstream csv_in(csv);
+  std::string header, row;
+  std::getline(csv_in, header);
+  std::vector<std::string> cols;
+  for (std::stringstream hs(header); std::getline(hs, row, ',');) cols.push_back(row);
+  const auto col = std::find(cols.begin(), cols.end(), "input_mae_mm") - cols.begin();
+  REQUIRE(col < std::ptrdiff_t(cols.size()));
+  const std::vector<std::string> images = data::read_path_list(te + "_image_60.txt").paths;
+  const std::vector<std::string> sparse = data::read_path_list(te + "_sparse_depth_60.txt").paths;
+  REQUIRE(images.size() == 2);
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    REQUIRE(std::getline(csv_in, row));
+    std::vector<std::string> f;
+    for (std::stringstream rs(row); std::getline(rs, header, ',');) f.push_back(header);
+    REQUIRE(f.size() == cols.size());
+    const Tensor d = load_npy((inf / (fs::path(images[i]).stem().string() + "_depth.npy")).string());
+    const Tensor z = data::read_depth(sparse[i]);
+    REQUIRE(d.numel() == z.numel());
+    double sum = 0;
+    int64_t n = 0;
+    for (int64_t p = 0; p < z.numel(); ++p) {
+      const float zp = z.data<float>()[p];
+      if (zp > 0.2f && zp < 5.0f) sum += std::fabs(1000.0 * d.data<float>()[p] - 1000.0 * zp), ++n;
+    }
+    REQUIRE(n > 0);
+    CHECK(std::stod(f[std::size_t(col)]) == doctest::Approx(sum / double(n)).epsilon(1e-5));
+  }
+  // The training run logs the input fit of every validation.
+  std::ifstream val(run_dir / "validation.csv");
+  REQUIRE(std::getline(val, header));
+  CHECK(header.find(",input_mae_mm,input_rmse_mm") != std::string::npos);
 }
 
 TEST_CASE("KITTI-style stereo + monocular training with the left/right swap runs and checkpoints") {

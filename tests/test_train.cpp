@@ -16,6 +16,7 @@
 #include "engine/png.h"
 #include "model/checkpoint.h"
 #include "train/data/path_list.h"
+#include "train/pose_error.h"
 #include "train/synth/write_dataset.h"
 #include "train/trainer.h"
 
@@ -133,6 +134,51 @@ TEST_CASE("a tiny monitored-distillation run lowers its loss and writes logs and
   CHECK(last < 0.8 * first);
   CHECK(fs::exists(c.checkpoint_path + "/last.mondi"));
   CHECK(model::load_checkpoint(c.checkpoint_path + "/last.mondi").meta.at("step") == "40");
+}
+
+TEST_CASE("pose_error: translation error and lengths, and the rotation angle of R̂ᵀR") {
+  // T: 10° about z, t = (0.3, 0, 0.4); T̂: 25° about z, t̂ = (0.3, 0.12, 0.4) — 15° and 0.12 m apart.
+  auto pose = [](double deg, double tx, double ty, double tz) {
+    const double a = deg * std::acos(-1.0) / 180.0;
+    Tensor T = Tensor::zeros({1, 4, 4}, DType::F64);
+    double* p = T.data<double>();
+    p[0] = std::cos(a), p[1] = -std::sin(a), p[4] = std::sin(a), p[5] = std::cos(a), p[10] = 1, p[15] = 1;
+    p[3] = tx, p[7] = ty, p[11] = tz;
+    return T;
+  };
+  const train::PoseError e = train::pose_error(pose(25, 0.3, 0.12, 0.4).to(DType::F32), pose(10, 0.3, 0, 0.4));
+  CHECK(e.t_err == doctest::Approx(0.12).epsilon(1e-6));
+  CHECK(e.t_norm == doctest::Approx(0.5).epsilon(1e-6));
+  CHECK(e.t_norm_hat == doctest::Approx(std::sqrt(0.25 + 0.0144)).epsilon(1e-6));
+  CHECK(e.r_err_deg == doctest::Approx(15.0).epsilon(1e-4));
+  const train::PoseError same = train::pose_error(pose(10, 0.3, 0, 0.4), pose(10, 0.3, 0, 0.4));
+  CHECK(same.t_err == 0.0);
+  CHECK(same.r_err_deg == doctest::Approx(0.0).epsilon(1e-6));
+  CHECK_THROWS_AS(train::pose_error(Tensor::zeros({3, 3}), pose(0, 0, 0, 0)), std::invalid_argument);
+}
+
+TEST_CASE("with PoseNet and true poses in the lists, train_log.csv measures PoseNet against them") {
+  for (bool posenet : {true, false}) {
+    train::TrainConfig c = tiny_config(posenet ? "pose_error_posenet" : "pose_error_given", posenet);
+    c.max_steps = 2;
+    train::Trainer(c).run();
+    std::ifstream log(c.checkpoint_path + "/train_log.csv");
+    std::string header, row;
+    REQUIRE(std::getline(log, header));
+    CHECK(header.ends_with(",pose_t_err_m,pose_t_ratio,pose_r_err_deg") == posenet);
+    if (!posenet) continue;
+    while (std::getline(log, row)) {
+      const std::size_t c3 = row.rfind(','), c2 = row.rfind(',', c3 - 1), c1 = row.rfind(',', c2 - 1);
+      const double t_err = std::stod(row.substr(c1 + 1, c2 - c1 - 1)), ratio = std::stod(row.substr(c2 + 1, c3 - c2 - 1));
+      const double r_err = std::stod(row.substr(c3 + 1));
+      CHECK(std::isfinite(t_err));
+      CHECK(t_err > 0);  // a fresh PoseNet does not hit the true pose
+      CHECK(std::isfinite(ratio));
+      CHECK(ratio > 0);
+      CHECK(r_err >= 0);
+      CHECK(r_err <= 180);
+    }
+  }
 }
 
 TEST_CASE("resume continues bit-exactly: 2N straight steps equal N + resume + N") {

@@ -59,7 +59,9 @@ const char* kDescription =
     "Scores depth predictions against ground truth (the reference protocol): pixels with min < gt < max (strict)\n"
     "and gt > 0; MAE and RMSE in mm, iMAE and iRMSE in 1/km, per image, then the mean over images.\n"
     "Several prediction lists (e.g. every teacher's list) give one summary row each. With --checkpoint the\n"
-    "model itself is run on --image_path/--sparse_depth_path/--intrinsics_path (batch 1, full size, no augmentation).\n"
+    "model itself is run on --image_path/--sparse_depth_path/--intrinsics_path (batch 1, full size, no augmentation),\n"
+    "and also scored against its own input points (the same metrics where the sparse depth is inside the range):\n"
+    "a model far from the depth it was given is not anchored to it, whatever the ground truth says.\n"
     "--teacher_paths adds a positive-congruence report: the fraction of pixels where the prediction beats\n"
     "every teacher, and per teacher the negative-flip rate (pixels the teacher gets within\n"
     "--congruence_tolerance relative error that the prediction does not). --selection_stats draws the\n"
@@ -132,7 +134,7 @@ class Report {
     gt_maps_.resize(gt_.size());
     if (!o.output_csv.empty())
       csv_ << "prediction_list,index,prediction,ground_truth,n_pixels,mae_mm,rmse_mm,imae_per_km,irmse_per_km,"
-              "n_nonpositive\n";
+              "n_nonpositive,input_points,input_mae_mm,input_rmse_mm\n";
     for (auto& t : o.teacher_lists) {
       teachers_.push_back(data::read_path_list(t, o.root));
       data::check_aligned(gt_, teachers_.back());
@@ -157,23 +159,30 @@ class Report {
   }
 
   // Image i of `source` (prediction map `pred`, read from `pred_path`, "" for the checkpoint): its CSV
-  // row, congruence and error map.
+  // row, congruence and error map. `input`: the metrics against the model's sparse input (checkpoints only).
   void add_image(const std::string& source, size_t i, const std::string& pred_path, const Tensor& pred,
-                 const eval::DepthMetrics& m) {
-    if (!o_.output_csv.empty())
+                 const eval::DepthMetrics& m, const eval::DepthMetrics* input = nullptr) {
+    if (!o_.output_csv.empty()) {
       csv_ << source << ',' << i << ',' << pred_path << ',' << gt_.paths[i] << ',' << m.n_pixels << ',' << csv_num(m.mae)
-           << ',' << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ',' << m.n_nonpositive
-           << '\n';
+           << ',' << csv_num(m.rmse) << ',' << csv_num(m.imae) << ',' << csv_num(m.irmse) << ',' << m.n_nonpositive;
+      if (input) csv_ << ',' << input->n_pixels << ',' << csv_num(input->mae) << ',' << csv_num(input->rmse) << '\n';
+      else csv_ << ",,,\n";
+    }
     add_congruence(source, i, pred);
     write_error_map(source, i, pred);
   }
 
   // The summary line (with the std over images), the congruence summary and the markdown row of `source`.
-  void finish_source(const std::string& source, const std::string& markdown_name, const eval::MetricSummary& s) {
+  // `input`: the same metrics against the model's own sparse points (checkpoints only).
+  void finish_source(const std::string& source, const std::string& markdown_name, const eval::MetricSummary& s,
+                     const eval::MetricSummary* input = nullptr) {
     std::printf("%-40s %6lld %10.3f %10.3f %10.3f %10.3f\n", fs::path(source).filename().string().c_str(),
                 (long long)s.n_images, s.mean.mae, s.mean.rmse, s.mean.imae, s.mean.irmse);
     std::printf("%-40s %6s %10.3f %10.3f %10.3f %10.3f\n", "  (std over images)", "", s.std.mae, s.std.rmse, s.std.imae,
                 s.std.irmse);
+    if (input)
+      std::printf("%-40s %6s %10.3f %10.3f %10.3f %10.3f\n", "  (against its input points)", "", input->mean.mae,
+                  input->mean.rmse, input->mean.imae, input->mean.irmse);
     print_congruence(source);
     // Notes of the source's images (where its error maps went), after its rows so the table stays whole.
     std::fputs(notes_.c_str(), stdout);
@@ -317,8 +326,8 @@ void evaluate_checkpoint(const EvalOptions& o, Report& report) {
   eval::ModelEvaluation me = eval::evaluate_model(*net, ds, report.range(), true);
   if (ProcessGroup::world().rank() != 0) return;
   for (size_t i = 0; i < me.predictions.size(); ++i)
-    report.add_image(o.checkpoint, i, "", me.predictions[i], me.per_image[i]);
-  report.finish_source(o.checkpoint, o.checkpoint, me.summary);
+    report.add_image(o.checkpoint, i, "", me.predictions[i], me.per_image[i], &me.per_image_input[i]);
+  report.finish_source(o.checkpoint, o.checkpoint, me.summary, &me.summary_input);
   // After the summary and the congruence, so that the metrics table stays in one piece.
   if (!o.montage.empty()) write_montage(o, ds, report, me);
 }

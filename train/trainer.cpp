@@ -17,6 +17,7 @@
 #include "engine/process_group.h"
 #include "engine/sample_scope.h"
 #include "engine/sample_tree.h"
+#include "train/pose_error.h"
 #include "train/progress.h"
 #include "train/reconstruction.h"
 #include "train/summary_montage.h"
@@ -185,7 +186,9 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
 
   // 2. The student, one sample at a time. Per-sample statistics are summed in the same tree:
   //    [loss, md, co, st, sm, sz | Σq, pixels, at_lo, at_hi, capped | wins per teacher | wins per (bin, teacher)].
-  enum { kLoss, kMd, kCo, kSt, kSm, kSz, kQ, kPixels, kAtLo, kAtHi, kCapped, kWins };
+  //    PoseNet against the true poses: [Σ‖t̂ − t‖, Σ‖t̂‖, Σ‖t‖, Σ rotation error (deg), views].
+  enum { kLoss, kMd, kCo, kSt, kSm, kSz, kQ, kPixels, kAtLo, kAtHi, kCapped, kPoseT, kPoseTHat, kPoseTTrue, kPoseR,
+         kPoseViews, kWins };
   const int64_t n_stats = kWins + M + int64_t(kDepthBins) * M;
   ParamStore& dparams = depth_->params();
   // Kept across steps, so its buffers are not faulted in anew each time.
@@ -280,6 +283,14 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
         row[std::size_t(kWins + M + int64_t(bin) * M + ens.winner[p])] += 1;
       }
     }
+    if (pose_ && s.has_pose) {
+      const Tensor* truth[2] = {&s.T_to_prev, &s.T_to_next};
+      for (std::size_t v = 0; v < temporal.size(); ++v) {
+        const PoseError e = pose_error(temporal[v].second.value(), *truth[v]);
+        row[kPoseT] += e.t_err, row[kPoseTHat] += e.t_norm_hat, row[kPoseTTrue] += e.t_norm, row[kPoseR] += e.r_err_deg;
+        row[kPoseViews] += 1;
+      }
+    }
     stat_sum.add(slice.lo + k, row.data());
     st.warmup = ens.warmup;
     if (summary_due && slice.lo + k == 0) write_summary(s, depth, ens);
@@ -330,6 +341,11 @@ StepStats Trainer::train_step(const data::Batch& b, int epoch) {
   st.at_min_depth = stats[kAtLo] / pixels;
   st.at_max_depth = stats[kAtHi] / pixels;
   st.capped_targets = stats[kCapped] / pixels;
+  if (stats[kPoseViews] > 0) {
+    st.pose_t_err_m = stats[kPoseT] / stats[kPoseViews];
+    st.pose_t_ratio = stats[kPoseTHat] / stats[kPoseTTrue];
+    st.pose_r_err_deg = stats[kPoseR] / stats[kPoseViews];
+  }
   return st;
 }
 
@@ -340,6 +356,7 @@ void Trainer::log_row(const StepStats& s) {
                          "step_seconds,wait_seconds,skipped,at_min_depth,at_max_depth,capped_targets,mem_peak_live_mib,"
                          "mem_pool_mib,mem_rss_mib";
     for (size_t i = 0; i < s.win_fraction.size(); ++i) header += ",win_teacher" + std::to_string(i);
+    if (logs_pose_error()) header += ",pose_t_err_m,pose_t_ratio,pose_r_err_deg";
     csv_ = LogFile((fs::path(cfg_.checkpoint_path) / "train_log.csv").string(), header);
   }
   char buf[512];
@@ -352,6 +369,10 @@ void Trainer::log_row(const StepStats& s) {
   row += buf;
   for (double f : s.win_fraction) {
     std::snprintf(buf, sizeof buf, ",%.5f", f);
+    row += buf;
+  }
+  if (logs_pose_error()) {
+    std::snprintf(buf, sizeof buf, ",%.5f,%.4f,%.4f", s.pose_t_err_m, s.pose_t_ratio, s.pose_r_err_deg);
     row += buf;
   }
   csv_.append_line(row);
@@ -427,7 +448,9 @@ ValidationResult Trainer::validate() {
   ValidationResult r;
   r.step = step_;
   if (!val_ds_) return r;
-  r.summary = eval::evaluate_model(*depth_, *val_ds_, cfg_.eval_range).summary;
+  eval::ModelEvaluation me = eval::evaluate_model(*depth_, *val_ds_, cfg_.eval_range);
+  r.summary = me.summary;
+  r.input = me.summary_input;
   return r;
 }
 
@@ -498,14 +521,14 @@ std::optional<ValidationResult> Trainer::run() {
       }
       if (root_ && !val_log.is_open())
         val_log = LogFile((fs::path(cfg_.checkpoint_path) / "validation.csv").string(),
-                          "step,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_images,best");
-      char row[256];
-      std::snprintf(row, sizeof row, "%lld,%.3f,%.3f,%.3f,%.3f,%lld,%d", (long long)step_, m.mae, m.rmse, m.imae,
-                    m.irmse, (long long)v.summary.n_images, int(is_best));
+                          "step,mae_mm,rmse_mm,imae_per_km,irmse_per_km,n_images,best,input_mae_mm,input_rmse_mm");
+      char row[320];
+      std::snprintf(row, sizeof row, "%lld,%.3f,%.3f,%.3f,%.3f,%lld,%d,%.3f,%.3f", (long long)step_, m.mae, m.rmse,
+                    m.imae, m.irmse, (long long)v.summary.n_images, int(is_best), v.input.mean.mae, v.input.mean.rmse);
       if (root_) val_log.append_line(row);
       if (!cfg_.quiet)
-        std::fprintf(stderr, "\nvalidation step %lld: MAE %.2f RMSE %.2f iMAE %.2f iRMSE %.2f%s\n", (long long)step_,
-                     m.mae, m.rmse, m.imae, m.irmse, is_best ? " (best)" : "");
+        std::fprintf(stderr, "\nvalidation step %lld: MAE %.2f RMSE %.2f iMAE %.2f iRMSE %.2f%s; at the input points MAE %.2f\n",
+                     (long long)step_, m.mae, m.rmse, m.imae, m.irmse, is_best ? " (best)" : "", v.input.mean.mae);
     }
     if (pile_steps_ > 0 && pile_sum_ / double(pile_steps_) > 0.1 && !cfg_.quiet)
       std::fprintf(stderr,

@@ -5,6 +5,7 @@
 //   teacher residuals and selection (no grad) → monitor → losses → backward → optimiser steps → log.
 // Checkpoints hold everything needed to resume bit-exactly (both networks, both optimisers, the step;
 // data order and all randomness are pure functions of (seed, step)).
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -42,11 +43,17 @@ struct StepStats {
   // This process's memory after the step, in MiB: the most tensor bytes live at once during it, the
   // bytes the tensor pool holds (live + cached for reuse), and the resident set the system reports.
   double mem_peak_live_mib = 0, mem_pool_mib = 0, mem_rss_mib = 0;
+  // PoseNet against the true relative poses, when the training lists have them (--train_pose0_path
+  // without --use_given_pose), over both temporal views of the batch: mean ‖t̂ − t‖ in metres, the
+  // ratio Σ‖t̂‖ / Σ‖t‖ (the scale PoseNet has learned; 1 is right) and the mean rotation error
+  // angle(R̂ᵀR) in degrees. NaN when not measured.
+  double pose_t_err_m = std::nan(""), pose_t_ratio = std::nan(""), pose_r_err_deg = std::nan("");
 };
 
 struct ValidationResult {
   int64_t step = 0;
   eval::MetricSummary summary;
+  eval::MetricSummary input;  // against the validation frames' own sparse points (the input fit)
 };
 
 class Trainer {
@@ -70,6 +77,8 @@ class Trainer {
   StepStats train_step(const data::Batch& b, int epoch);
   void write_summary(const data::Batch& b, const Var& depth, const EnsembleResult& ens);
   void log_row(const StepStats& s);
+  // train_log.csv has the pose_* columns: PoseNet runs and the training lists carry true poses.
+  bool logs_pose_error() const { return pose_ && train_ds_->has_pose(); }
   // Appends the op profile of the step just run (engine/op_profile.h) to op_profile.csv.
   void log_profile(const StepStats& s);
 

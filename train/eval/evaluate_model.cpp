@@ -40,28 +40,32 @@ ModelEvaluation evaluate_model(const model::DepthNet& net, const data::Dataset& 
     Var d = net.forward(constant(b.image), constant(b.sparse_depth), constant(b.validity), b.K);
     Tensor pred = d.value().reshape({s.height(), s.width()});
     r.per_image.push_back(evaluate_depth(pred, s.ground_truth, range));
+    r.per_image_input.push_back(evaluate_depth(pred, s.sparse_depth, range));
     if (keep_predictions) r.predictions.push_back(pred.clone());
     if (on_image) on_image(i + 1 - mine.lo, mine.size());
   }
   if (pg.distributed()) {
     std::string metrics, preds;
-    for (const DepthMetrics& m : r.per_image) {
-      put(metrics, m.mae), put(metrics, m.rmse), put(metrics, m.imae), put(metrics, m.irmse);
-      put(metrics, m.n_pixels), put(metrics, m.n_nonpositive);
-    }
+    for (std::size_t i = 0; i < r.per_image.size(); ++i)
+      for (const DepthMetrics* m : {&r.per_image[i], &r.per_image_input[i]}) {
+        put(metrics, m->mae), put(metrics, m->rmse), put(metrics, m->imae), put(metrics, m->irmse);
+        put(metrics, m->n_pixels), put(metrics, m->n_nonpositive);
+      }
     for (const Tensor& p64 : r.predictions) {
       const Tensor p = p64.to(DType::F32);
       put(preds, p.dim(0)), put(preds, p.dim(1));
       preds.append(static_cast<const char*>(p.raw()), std::size_t(p.numel()) * sizeof(float));
     }
     r.per_image.clear();
+    r.per_image_input.clear();
     for (const std::string& part : pg.all_gather(metrics))
-      for (std::size_t at = 0; at < part.size();) {
-        DepthMetrics m;
-        m.mae = get<double>(part, at), m.rmse = get<double>(part, at), m.imae = get<double>(part, at);
-        m.irmse = get<double>(part, at), m.n_pixels = get<int64_t>(part, at), m.n_nonpositive = get<int64_t>(part, at);
-        r.per_image.push_back(m);
-      }
+      for (std::size_t at = 0; at < part.size();)
+        for (std::vector<DepthMetrics>* to : {&r.per_image, &r.per_image_input}) {
+          DepthMetrics m;
+          m.mae = get<double>(part, at), m.rmse = get<double>(part, at), m.imae = get<double>(part, at);
+          m.irmse = get<double>(part, at), m.n_pixels = get<int64_t>(part, at), m.n_nonpositive = get<int64_t>(part, at);
+          to->push_back(m);
+        }
     if (keep_predictions) {
       r.predictions.clear();
       for (const std::string& part : pg.gather(preds))
@@ -77,6 +81,7 @@ ModelEvaluation evaluate_model(const model::DepthNet& net, const data::Dataset& 
     }
   }
   r.summary = summarize(r.per_image);
+  r.summary_input = summarize(r.per_image_input);
   return r;
 }
 
