@@ -103,10 +103,10 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   // sparse points inside the VOID range, recomputed here from infer's float maps.
   CHECK(out.find("(against its input points)") > out.find("(std over images)"));
   std::ifstream csv_in(csv);
-  std::string header, row;
+  std::string header, row, field;
   std::getline(csv_in, header);
   std::vector<std::string> cols;
-  for (std::stringstream hs(header); std::getline(hs, row, ',');) cols.push_back(row);
+  for (std::stringstream hs(header); std::getline(hs, field, ',');) cols.push_back(field);
   const auto col = std::find(cols.begin(), cols.end(), "input_mae_mm") - cols.begin();
   REQUIRE(col < std::ptrdiff_t(cols.size()));
   const std::vector<std::string> images = data::read_path_list(te + "_image_60.txt").paths;
@@ -115,7 +115,7 @@ TEST_CASE("VOID-style pipeline: train with monitored distillation, evaluate with
   for (std::size_t i = 0; i < images.size(); ++i) {
     REQUIRE(std::getline(csv_in, row));
     std::vector<std::string> f;
-    for (std::stringstream rs(row); std::getline(rs, header, ',');) f.push_back(header);
+    for (std::stringstream rs(row); std::getline(rs, field, ',');) f.push_back(field);
     REQUIRE(f.size() == cols.size());
     const Tensor d = load_npy((inf / (fs::path(images[i]).stem().string() + "_depth.npy")).string());
     const Tensor z = data::read_depth(sparse[i]);
